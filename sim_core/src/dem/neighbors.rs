@@ -1,0 +1,271 @@
+//! Linked-cell neighbour search building a half Verlet list with a skin.
+//!
+//! Pairs `(i, j)` with `j > i` whose centre distance is below `r_i + r_j + skin` are listed under
+//! `i` in compressed rows (`start[i]..start[i+1]`). Each listed pair carries its tangential
+//! contact history, which survives a rebuild when the pair is listed again. The list is rebuilt
+//! when some sphere has moved more than half the skin since the last build, so no contact can
+//! be missed in between (LAMMPS/LIGGGHTS `neighbor bin` with `check yes`); the world tracks
+//! that displacement as the bound `sum over steps of max |v| dt`, which needs no position copy.
+
+use super::Vec3;
+
+/// Half neighbour list with per-pair contact history.
+#[derive(Debug, Clone, Default)]
+pub struct NeighborList {
+    /// Skin distance added to the contact distance, m.
+    pub skin: f64,
+    /// Row starts: the partners of `i` are `partner[start[i]..start[i + 1]]`.
+    pub start: Vec<u32>,
+    /// Partner index `j > i` of each listed pair.
+    pub partner: Vec<u32>,
+    /// Tangential contact history of each listed pair, m. Meaningful only where `touching`.
+    pub history: Vec<Vec3>,
+    /// 1 where the pair touched at the last force evaluation, else 0. A contact that starts
+    /// resets its history, so separated pairs need no write.
+    pub touching: Vec<u8>,
+    /// Number of builds so far.
+    pub builds: u64,
+    // Scratch reused by every build (no allocation in steady state).
+    old_start: Vec<u32>,
+    old_partner: Vec<u32>,
+    old_history: Vec<Vec3>,
+    old_touching: Vec<u8>,
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    cell_items: Vec<u32>,
+}
+
+/// Largest number of cells a grid may have per sphere before its cells are enlarged, so one
+/// escaped sphere far away cannot make the grid huge.
+const MAX_CELLS_PER_SPHERE: usize = 8;
+
+impl NeighborList {
+    /// An empty list with the given skin (m).
+    pub fn new(skin: f64) -> Self {
+        NeighborList {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Rebuilds the list for the current positions, keeping the history of pairs that stay listed.
+    pub fn rebuild(&mut self, position: &[Vec3], radius: &[f64]) {
+        let n = position.len();
+        std::mem::swap(&mut self.start, &mut self.old_start);
+        std::mem::swap(&mut self.partner, &mut self.old_partner);
+        std::mem::swap(&mut self.history, &mut self.old_history);
+        std::mem::swap(&mut self.touching, &mut self.old_touching);
+        let had_old = self.old_start.len() == n + 1;
+        self.start.clear();
+        self.partner.clear();
+        self.history.clear();
+        self.touching.clear();
+        self.start.push(0);
+        if n == 0 {
+            self.builds += 1;
+            return;
+        }
+
+        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let grid = self.bin(position, 2.0 * r_max + self.skin);
+
+        for i in 0..n {
+            let xi = position[i];
+            let ri = radius[i];
+            let (cx, cy, cz) = grid.coords(self.cell_of[i] as usize);
+            for z in cz.saturating_sub(1)..=(cz + 1).min(grid.dims[2] - 1) {
+                for y in cy.saturating_sub(1)..=(cy + 1).min(grid.dims[1] - 1) {
+                    for x in cx.saturating_sub(1)..=(cx + 1).min(grid.dims[0] - 1) {
+                        let c = grid.index(x, y, z);
+                        let items = &self.cell_items
+                            [self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+                        for &j in items {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let cut = ri + radius[j] + self.skin;
+                            if (position[j] - xi).norm_squared() < cut * cut {
+                                self.partner.push(j as u32);
+                            }
+                        }
+                    }
+                }
+            }
+            let row_start = *self.start.last().unwrap_or(&0) as usize;
+            // Deterministic row order independent of the cell layout: by partner index.
+            self.partner[row_start..].sort_unstable();
+            for k in row_start..self.partner.len() {
+                let j = self.partner[k];
+                let (h, t) = if had_old {
+                    let old = self.old_start[i] as usize..self.old_start[i + 1] as usize;
+                    self.old_partner[old.clone()]
+                        .binary_search(&j)
+                        .map(|pos| {
+                            let k = old.start + pos;
+                            (self.old_history[k], self.old_touching[k])
+                        })
+                        .unwrap_or((Vec3::zeros(), 0))
+                } else {
+                    (Vec3::zeros(), 0)
+                };
+                self.history.push(h);
+                self.touching.push(t);
+            }
+            self.start.push(self.partner.len() as u32);
+        }
+        self.builds += 1;
+    }
+
+    /// Counting sort of the spheres into cells of edge at least `min_cell` (m).
+    fn bin(&mut self, position: &[Vec3], min_cell: f64) -> Grid {
+        let mut lo = position[0];
+        let mut hi = position[0];
+        for p in position {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let extent = hi - lo;
+        let mut cell = min_cell.max(f64::MIN_POSITIVE);
+        let max_cells = (MAX_CELLS_PER_SPHERE * position.len()).max(27);
+        let dims = loop {
+            let d = [
+                (extent.x / cell) as usize + 1,
+                (extent.y / cell) as usize + 1,
+                (extent.z / cell) as usize + 1,
+            ];
+            if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
+                break d;
+            }
+            cell *= 1.5;
+        };
+        let grid = Grid {
+            origin: lo,
+            inv_cell: 1.0 / cell,
+            dims,
+        };
+        let n_cells = dims[0] * dims[1] * dims[2];
+        self.cell_of.clear();
+        self.cell_of
+            .extend(position.iter().map(|p| grid.cell_of(p) as u32));
+        self.cell_start.clear();
+        self.cell_start.resize(n_cells + 1, 0);
+        for &c in &self.cell_of {
+            self.cell_start[c as usize + 1] += 1;
+        }
+        for c in 0..n_cells {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.cell_items.clear();
+        self.cell_items.resize(position.len(), 0);
+        let mut fill = self.cell_start.clone();
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            self.cell_items[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        grid
+    }
+
+    /// Number of listed pairs.
+    pub fn len(&self) -> usize {
+        self.partner.len()
+    }
+
+    /// True when no pair is listed.
+    pub fn is_empty(&self) -> bool {
+        self.partner.is_empty()
+    }
+
+    /// Heap bytes held (capacity), including scratch.
+    pub fn heap_bytes(&self) -> usize {
+        let u = std::mem::size_of::<u32>();
+        let v3 = std::mem::size_of::<Vec3>();
+        u * (self.start.capacity()
+            + self.partner.capacity()
+            + self.old_start.capacity()
+            + self.old_partner.capacity()
+            + self.cell_of.capacity()
+            + self.cell_start.capacity()
+            + self.cell_items.capacity())
+            + self.touching.capacity()
+            + self.old_touching.capacity()
+            + v3 * (self.history.capacity() + self.old_history.capacity())
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    origin: Vec3,
+    inv_cell: f64,
+    dims: [usize; 3],
+}
+
+impl Grid {
+    fn cell_of(&self, p: &Vec3) -> usize {
+        let d = (p - self.origin) * self.inv_cell;
+        let x = (d.x as usize).min(self.dims[0] - 1);
+        let y = (d.y as usize).min(self.dims[1] - 1);
+        let z = (d.z as usize).min(self.dims[2] - 1);
+        self.index(x, y, z)
+    }
+
+    fn index(&self, x: usize, y: usize, z: usize) -> usize {
+        (z * self.dims[1] + y) * self.dims[0] + x
+    }
+
+    fn coords(&self, c: usize) -> (usize, usize, usize) {
+        let x = c % self.dims[0];
+        let y = (c / self.dims[0]) % self.dims[1];
+        let z = c / (self.dims[0] * self.dims[1]);
+        (x, y, z)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cell list finds exactly the pairs a brute-force search finds.
+    #[test]
+    fn matches_brute_force() {
+        let mut pos = Vec::new();
+        let mut state = 12345u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..500 {
+            pos.push(Vec3::new(rnd() * 0.05, rnd() * 0.05, rnd() * 0.05));
+        }
+        let radius = vec![0.002; pos.len()];
+        let mut list = NeighborList::new(0.0008);
+        list.rebuild(&pos, &radius);
+        let mut brute = 0;
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                if (pos[i] - pos[j]).norm() < 0.0048 {
+                    brute += 1;
+                    let row = &list.partner[list.start[i] as usize..list.start[i + 1] as usize];
+                    assert!(row.contains(&(j as u32)), "pair ({i},{j}) missing");
+                }
+            }
+        }
+        assert_eq!(list.len(), brute);
+    }
+
+    /// History of a pair that stays listed survives a rebuild.
+    #[test]
+    fn history_survives_rebuild() {
+        let pos = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0039, 0.0, 0.0)];
+        let radius = vec![0.002; 2];
+        let mut list = NeighborList::new(0.0008);
+        list.rebuild(&pos, &radius);
+        list.history[0] = Vec3::new(0.0, 1e-6, 0.0);
+        list.touching[0] = 1;
+        list.rebuild(&pos, &radius);
+        assert_eq!(list.history[0], Vec3::new(0.0, 1e-6, 0.0));
+        assert_eq!(list.touching[0], 1);
+    }
+}

@@ -1,0 +1,857 @@
+//! The DEM world and its step.
+
+use std::ops::Range;
+
+use rayon::prelude::*;
+
+use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry};
+use super::material::{ContactTable, MaterialId};
+use super::neighbors::NeighborList;
+use super::particles::Particles;
+use super::timestep::{time_step_limits, SphereClass, TimeStepLimits};
+use super::walls::PlaneWall;
+use super::Vec3;
+use crate::error::{check_positive, check_range, ConfigError, SimError};
+
+/// What the world does when an overlap exceeds [`DemSettings::max_overlap_ratio`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OverlapPolicy {
+    /// Record the first event in [`Diagnostics::invalid_overlap`] and go on (the run is flagged).
+    #[default]
+    Flag,
+    /// Stop with [`SimError::InvalidOverlap`].
+    Stop,
+}
+
+/// Settings of a DEM world (plain data; validated by [`DemWorld::new`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DemSettings {
+    /// Time step, s. `None` takes the default step (a fraction of the critical step).
+    pub time_step: Option<f64>,
+    /// Run even if the time step is above the critical step.
+    pub force_time_step: bool,
+    /// Gravitational acceleration, m/s^2.
+    pub gravity: Vec3,
+    /// Neighbour-list skin, m. Valid: (0, inf).
+    pub skin: f64,
+    /// Largest overlap / radius inside the contact law's valid range. Default 0.1.
+    pub max_overlap_ratio: f64,
+    /// What an overlap beyond `max_overlap_ratio` does.
+    pub overlap_policy: OverlapPolicy,
+    /// Characteristic impact speed for the Hertz contact time, m/s. Default 1.
+    pub impact_velocity: f64,
+    /// Worker threads for the force computation. Results are bit-identical for a fixed count.
+    pub threads: usize,
+}
+
+impl Default for DemSettings {
+    fn default() -> Self {
+        DemSettings {
+            time_step: None,
+            force_time_step: false,
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            skin: 0.0008,
+            max_overlap_ratio: 0.1,
+            overlap_policy: OverlapPolicy::Flag,
+            impact_velocity: 1.0,
+            threads: 1,
+        }
+    }
+}
+
+/// An overlap beyond the valid range of the contact law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OverlapEvent {
+    /// Step at which it was seen.
+    pub step: u64,
+    /// One of the spheres of the contact.
+    pub particle: usize,
+    /// Overlap divided by the smaller radius.
+    pub ratio: f64,
+}
+
+/// What the last step measured, and the first invalid-regime event.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Diagnostics {
+    /// Sphere-sphere contacts (overlap > 0) in the last force evaluation.
+    pub contacts: usize,
+    /// Sphere-wall contacts in the last force evaluation.
+    pub wall_contacts: usize,
+    /// Largest overlap / smaller radius in the last force evaluation.
+    pub max_overlap_ratio: f64,
+    /// Largest overlap ratio seen since the world was built.
+    pub peak_overlap_ratio: f64,
+    /// The first overlap beyond the valid range, if any.
+    pub invalid_overlap: Option<OverlapEvent>,
+    /// Neighbour-list builds so far.
+    pub neighbor_builds: u64,
+}
+
+/// Per-chunk output of the contact kernel.
+#[derive(Debug, Clone, Copy, Default)]
+struct KernelStats {
+    contacts: usize,
+    wall_contacts: usize,
+    max_ratio: f64,
+    max_ratio_particle: usize,
+}
+
+/// A force and torque on a sphere outside the chunk that computed it, applied after the
+/// parallel kernel in chunk order (so the sums stay deterministic).
+type Overflow = Vec<(u32, Vec3, Vec3)>;
+
+/// A DEM world: spheres, plane walls and their contacts.
+pub struct DemWorld {
+    particles: Particles,
+    walls: Vec<PlaneWall>,
+    /// Tangential history of sphere-wall contacts, `[i * walls.len() + w]`, m.
+    wall_history: Vec<Vec3>,
+    /// Bit `w` set where sphere `i` touched wall `w` at the last force evaluation.
+    wall_touching: Vec<u32>,
+    neighbors: NeighborList,
+    table: ContactTable,
+    settings: DemSettings,
+    dt: f64,
+    limits: TimeStepLimits,
+    step: u64,
+    time: f64,
+    chunk_rows: Vec<Range<usize>>,
+    overflow: Vec<Overflow>,
+    /// Upper bound of the distance any sphere moved since the last neighbour build, m.
+    displacement_bound: f64,
+    /// True when the velocities are at the full step (after [`DemWorld::run`] returns);
+    /// inside a run they lag half a step (leapfrog form of velocity Verlet).
+    synchronized: bool,
+    pool: Option<rayon::ThreadPool>,
+    diagnostics: Diagnostics,
+    failed: Option<SimError>,
+    /// Set when the integrator wrote a non-finite component this step.
+    state_bad: bool,
+}
+
+/// Fewest spheres per parallel integration task.
+const INTEGRATION_MIN_CHUNK: usize = 1024;
+
+/// Most plane walls a world may have (their contact flags are one bit each in a `u32`).
+pub const MAX_WALLS: usize = 32;
+
+impl DemWorld {
+    /// Builds a world, validating the settings and the time step against the critical step.
+    /// Forces of the initial state are evaluated, so the first step is a full velocity-Verlet step.
+    pub fn new(
+        particles: Particles,
+        walls: Vec<PlaneWall>,
+        table: ContactTable,
+        settings: DemSettings,
+    ) -> Result<Self, ConfigError> {
+        check_positive("skin", settings.skin)?;
+        check_positive("max_overlap_ratio", settings.max_overlap_ratio)?;
+        check_positive("impact_velocity", settings.impact_velocity)?;
+        check_range(
+            "threads",
+            settings.threads as f64,
+            1.0,
+            false,
+            256.0,
+            false,
+            "[1, 256]",
+        )?;
+        crate::error::check_finite3("gravity", settings.gravity.into())?;
+        check_range(
+            "walls",
+            walls.len() as f64,
+            0.0,
+            false,
+            MAX_WALLS as f64,
+            false,
+            "[0, 32] plane walls",
+        )?;
+        let limits = limits_for(&particles, &walls, &table, settings.impact_velocity);
+        let dt = match settings.time_step {
+            Some(dt) => check_positive("time_step", dt)?,
+            None => limits.default_step(),
+        };
+        if dt > limits.critical() && !settings.force_time_step {
+            return Err(ConfigError::TimeStepAboveCritical {
+                field: "time_step".into(),
+                value: dt,
+                limit: limits.critical(),
+                rayleigh: limits.rayleigh,
+                hertz: limits.hertz_contact,
+            });
+        }
+        let pool = if settings.threads > 1 {
+            Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(settings.threads)
+                    .build()
+                    .map_err(|e| ConfigError::Parse {
+                        path: "threads".into(),
+                        message: e.to_string(),
+                    })?,
+            )
+        } else {
+            None
+        };
+        let n = particles.len();
+        let mut world = DemWorld {
+            wall_history: vec![Vec3::zeros(); n * walls.len()],
+            neighbors: NeighborList::new(settings.skin),
+            overflow: vec![Overflow::new(); settings.threads.max(1)],
+            chunk_rows: Vec::new(),
+            displacement_bound: 0.0,
+            synchronized: true,
+            particles,
+            walls,
+            table,
+            dt,
+            limits,
+            step: 0,
+            time: 0.0,
+            pool,
+            diagnostics: Diagnostics::default(),
+            failed: None,
+            state_bad: false,
+            wall_touching: vec![0; n],
+            settings,
+        };
+        world.update_neighbor_list(true);
+        world.compute_contact_forces();
+        world.check_state().map_err(|e| ConfigError::Parse {
+            path: "initial state".into(),
+            message: e.to_string(),
+        })?;
+        Ok(world)
+    }
+
+    /// Advances one time step (velocity Verlet).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        self.run(1)
+    }
+
+    /// Advances `steps` time steps. On return the state (positions, velocities, forces) is at
+    /// the full step. Stops at the first failure, leaving the state in which it was detected;
+    /// the world then refuses to step until rebuilt.
+    pub fn run(&mut self, steps: u64) -> Result<(), SimError> {
+        if let Some(e) = &self.failed {
+            return Err(SimError::AlreadyFailed(Box::new(e.clone())));
+        }
+        let pool = self.pool.take();
+        let result = match &pool {
+            Some(p) => p.install(|| self.run_steps(steps)),
+            None => self.run_steps(steps),
+        };
+        self.pool = pool;
+        if let Err(e) = &result {
+            self.failed = Some(e.clone());
+        }
+        result
+    }
+
+    fn run_steps(&mut self, steps: u64) -> Result<(), SimError> {
+        for _ in 0..steps {
+            self.advance()?;
+        }
+        self.synchronize();
+        self.check_state()
+    }
+
+    /// One step: the phases of velocity Verlet in leapfrog order.
+    fn advance(&mut self) -> Result<(), SimError> {
+        self.kick_and_drift(); // v(t + dt/2), x(t + dt)
+        self.update_neighbor_list(false);
+        self.compute_contact_forces(); // F(t + dt), torques
+        self.step += 1;
+        self.time += self.dt;
+        self.check_state()
+    }
+
+    /// Kick with the current forces (a half kick after a synchronisation, else a full one, which
+    /// joins the previous step's closing half kick), then drift.
+    fn kick_and_drift(&mut self) {
+        let dt = self.dt;
+        let kick = if self.synchronized { 0.5 * dt } else { dt };
+        self.synchronized = false;
+        let (max_v2, bad) = self.integrate(kick, dt);
+        self.state_bad = bad;
+        self.displacement_bound += max_v2.sqrt() * dt;
+    }
+
+    /// The closing half kick that brings the velocities to the full step.
+    fn synchronize(&mut self) {
+        if !self.synchronized {
+            let (_, bad) = self.integrate(0.5 * self.dt, 0.0);
+            self.state_bad |= bad;
+            self.synchronized = true;
+        }
+    }
+
+    /// `v += (F/m + g) kick`, `w += T/I kick`, `x += v drift` for every sphere, in parallel
+    /// chunks when there are threads. Returns the largest |v|^2 and whether anything written is
+    /// not finite.
+    fn integrate(&mut self, kick: f64, drift: f64) -> (f64, bool) {
+        let g = self.settings.gravity;
+        let p = &mut self.particles;
+        let (f, t, inv_m, inv_i) = (
+            &p.force[..],
+            &p.torque[..],
+            &p.inv_mass[..],
+            &p.inv_inertia[..],
+        );
+        let n = p.position.len();
+        let threads = self.settings.threads;
+        if threads == 1 || n < 2 * INTEGRATION_MIN_CHUNK {
+            let state = SphereState {
+                x: &mut p.position,
+                v: &mut p.velocity,
+                w: &mut p.angular_velocity,
+            };
+            return integrate_range(state, f, t, inv_m, inv_i, g, kick, drift);
+        }
+        let chunk = n.div_ceil(threads).max(INTEGRATION_MIN_CHUNK);
+        p.position
+            .par_chunks_mut(chunk)
+            .zip(p.velocity.par_chunks_mut(chunk))
+            .zip(p.angular_velocity.par_chunks_mut(chunk))
+            .enumerate()
+            .map(|(c, ((x, v), w))| {
+                let r = c * chunk..c * chunk + x.len();
+                let state = SphereState { x, v, w };
+                integrate_range(
+                    state,
+                    &f[r.clone()],
+                    &t[r.clone()],
+                    &inv_m[r.clone()],
+                    &inv_i[r],
+                    g,
+                    kick,
+                    drift,
+                )
+            })
+            .reduce(|| (0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
+    }
+
+    /// Rebuilds the neighbour list when needed and re-balances the thread chunks.
+    /// The list is rebuilt when the displacement bound exceeds half the skin (or `force`).
+    fn update_neighbor_list(&mut self, force: bool) {
+        if !force && self.displacement_bound <= 0.5 * self.neighbors.skin {
+            return;
+        }
+        self.neighbors
+            .rebuild(&self.particles.position, &self.particles.radius);
+        self.displacement_bound = 0.0;
+        self.diagnostics.neighbor_builds = self.neighbors.builds;
+        self.chunk_rows =
+            balanced_rows(&self.neighbors.start, self.walls.len(), self.overflow.len());
+    }
+
+    /// Evaluates every sphere-sphere and sphere-wall contact: forces, torques, histories.
+    fn compute_contact_forces(&mut self) {
+        let n_walls = self.walls.len();
+        let p = &mut self.particles;
+        let input = KernelInput {
+            position: &p.position,
+            velocity: &p.velocity,
+            angular_velocity: &p.angular_velocity,
+            radius: &p.radius,
+            inv_mass: &p.inv_mass,
+            material: &p.material,
+            start: &self.neighbors.start,
+            partner: &self.neighbors.partner,
+            walls: &self.walls,
+            table: &self.table,
+            dt: self.dt,
+        };
+        // Each chunk owns its rows' pair and wall state and its spheres' force and torque slots.
+        let mut work = Vec::with_capacity(self.chunk_rows.len());
+        let mut hist: &mut [Vec3] = &mut self.neighbors.history;
+        let mut touch: &mut [u8] = &mut self.neighbors.touching;
+        let mut whist: &mut [Vec3] = &mut self.wall_history;
+        let mut wtouch: &mut [u32] = &mut self.wall_touching;
+        let mut force: &mut [Vec3] = &mut p.force;
+        let mut torque: &mut [Vec3] = &mut p.torque;
+        for (rows, overflow) in self.chunk_rows.iter().zip(self.overflow.iter_mut()) {
+            let pairs = (input.start[rows.end] - input.start[rows.start]) as usize;
+            let spheres = rows.len();
+            let state = ChunkState {
+                history: split_front(&mut hist, pairs),
+                touching: split_front(&mut touch, pairs),
+                wall_history: split_front(&mut whist, spheres * n_walls),
+                wall_touching: split_front(&mut wtouch, spheres),
+                force: split_front(&mut force, spheres),
+                torque: split_front(&mut torque, spheres),
+                overflow,
+            };
+            work.push((rows.clone(), state));
+        }
+        let stats = if work.len() == 1 {
+            let (rows, state) = work.pop().expect("one chunk");
+            contact_kernel(&input, rows, state)
+        } else {
+            let stats: Vec<KernelStats> = work
+                .into_par_iter()
+                .map(|(rows, state)| contact_kernel(&input, rows, state))
+                .collect();
+            // Forces on spheres of later chunks, in chunk order: deterministic sums.
+            for overflow in &self.overflow {
+                for &(j, f, t) in overflow {
+                    p.force[j as usize] += f;
+                    p.torque[j as usize] += t;
+                }
+            }
+            stats
+                .into_iter()
+                .fold(KernelStats::default(), |a, s| KernelStats {
+                    contacts: a.contacts + s.contacts,
+                    wall_contacts: a.wall_contacts + s.wall_contacts,
+                    max_ratio: a.max_ratio.max(s.max_ratio),
+                    max_ratio_particle: if s.max_ratio > a.max_ratio {
+                        s.max_ratio_particle
+                    } else {
+                        a.max_ratio_particle
+                    },
+                })
+        };
+        let d = &mut self.diagnostics;
+        d.contacts = stats.contacts;
+        d.wall_contacts = stats.wall_contacts;
+        d.max_overlap_ratio = stats.max_ratio;
+        d.peak_overlap_ratio = d.peak_overlap_ratio.max(stats.max_ratio);
+        if stats.max_ratio > self.settings.max_overlap_ratio && d.invalid_overlap.is_none() {
+            d.invalid_overlap = Some(OverlapEvent {
+                step: self.step + 1,
+                particle: stats.max_ratio_particle,
+                ratio: stats.max_ratio,
+            });
+        }
+    }
+
+    /// Detects non-finite state and (by policy) overlaps beyond the valid range.
+    fn check_state(&self) -> Result<(), SimError> {
+        let p = &self.particles;
+        // The integrator flags any non-finite component it writes; only then are the spheres
+        // scanned to name the first bad one.
+        if self.state_bad {
+            for i in 0..p.len() {
+                for (quantity, value) in [
+                    ("position", p.position[i]),
+                    ("velocity", p.velocity[i]),
+                    ("angular velocity", p.angular_velocity[i]),
+                ] {
+                    if !value.iter().all(|c| c.is_finite()) {
+                        return Err(SimError::NonFinite {
+                            particle: i,
+                            step: self.step,
+                            quantity,
+                        });
+                    }
+                }
+            }
+        }
+        if let (OverlapPolicy::Stop, Some(ev)) = (
+            self.settings.overlap_policy,
+            self.diagnostics.invalid_overlap,
+        ) {
+            return Err(SimError::InvalidOverlap {
+                particle: ev.particle,
+                step: ev.step,
+                ratio: ev.ratio,
+                limit: self.settings.max_overlap_ratio,
+            });
+        }
+        Ok(())
+    }
+
+    /// The spheres (read only: change state through the setters so the world stays consistent).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The plane walls.
+    pub fn walls(&self) -> &[PlaneWall] {
+        &self.walls
+    }
+
+    /// Sets the velocity (m/s) and angular velocity (rad/s) of sphere `i`.
+    pub fn set_velocity(&mut self, i: usize, v: Vec3, w: Vec3) -> Result<(), ConfigError> {
+        if i >= self.particles.len() {
+            return Err(ConfigError::OutOfRange {
+                field: "particle".into(),
+                value: i as f64,
+                valid: "[0, number of particles)",
+            });
+        }
+        crate::error::check_finite3("velocity", v.into())?;
+        crate::error::check_finite3("angular_velocity", w.into())?;
+        self.particles.velocity[i] = v;
+        self.particles.angular_velocity[i] = w;
+        Ok(())
+    }
+
+    /// The time step, s.
+    pub fn time_step(&self) -> f64 {
+        self.dt
+    }
+
+    /// Changes the time step (s), refusing a step above the critical one unless `force` is set.
+    /// Nothing changes on error.
+    pub fn set_time_step(&mut self, dt: f64, force: bool) -> Result<(), ConfigError> {
+        let dt = check_positive("time_step", dt)?;
+        if dt > self.limits.critical() && !force {
+            return Err(ConfigError::TimeStepAboveCritical {
+                field: "time_step".into(),
+                value: dt,
+                limit: self.limits.critical(),
+                rayleigh: self.limits.rayleigh,
+                hertz: self.limits.hertz_contact,
+            });
+        }
+        self.dt = dt;
+        Ok(())
+    }
+
+    /// The critical-step limits of this world.
+    pub fn limits(&self) -> TimeStepLimits {
+        self.limits
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// What the last step measured.
+    pub fn diagnostics(&self) -> &Diagnostics {
+        &self.diagnostics
+    }
+
+    /// The settings the world was built with.
+    pub fn settings(&self) -> &DemSettings {
+        &self.settings
+    }
+
+    /// The contact table.
+    pub fn contact_table(&self) -> &ContactTable {
+        &self.table
+    }
+
+    /// Mean number of sphere-sphere contacts per sphere (walls excluded), as LIGGGHTS's
+    /// `compute contact/atom` averaged over atoms: `2 * contacts / N`.
+    pub fn mean_coordination(&self) -> f64 {
+        if self.particles.is_empty() {
+            0.0
+        } else {
+            2.0 * self.diagnostics.contacts as f64 / self.particles.len() as f64
+        }
+    }
+
+    /// Elastic (Hertz) energy stored in all current sphere-sphere and sphere-wall overlaps, J.
+    /// The tangential springs are not included (zero in frictionless scenes).
+    pub fn elastic_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut e = 0.0;
+        for i in 0..p.len() {
+            for k in self.neighbors.start[i] as usize..self.neighbors.start[i + 1] as usize {
+                let j = self.neighbors.partner[k] as usize;
+                let rs = p.radius[i] + p.radius[j];
+                let d = (p.position[j] - p.position[i]).norm();
+                if d < rs {
+                    let r_star = p.radius[i] * p.radius[j] / rs;
+                    let c = self.table.get(p.material[i], p.material[j]);
+                    e += hertz_elastic_energy(c, r_star, rs - d);
+                }
+            }
+            for w in &self.walls {
+                let overlap = p.radius[i] - w.distance(&p.position[i]);
+                if overlap > 0.0 {
+                    let c = self.table.get(p.material[i], w.material);
+                    e += hertz_elastic_energy(c, p.radius[i], overlap);
+                }
+            }
+        }
+        e
+    }
+
+    /// Total mechanical energy: kinetic (translation + rotation) + elastic + gravitational
+    /// (relative to the origin), J.
+    pub fn total_energy(&self) -> f64 {
+        let p = &self.particles;
+        let potential: f64 = p
+            .position
+            .iter()
+            .zip(&p.mass)
+            .map(|(x, m)| -m * x.dot(&self.settings.gravity))
+            .sum();
+        p.translational_energy() + p.rotational_energy() + self.elastic_energy() + potential
+    }
+
+    /// Heap bytes held by the world's per-sphere and per-pair data.
+    pub fn heap_bytes(&self) -> usize {
+        let v3 = std::mem::size_of::<Vec3>();
+        self.particles.heap_bytes()
+            + self.neighbors.heap_bytes()
+            + v3 * self.wall_history.capacity()
+            + std::mem::size_of::<u32>() * self.wall_touching.capacity()
+            + self
+                .overflow
+                .iter()
+                .map(|o| o.capacity() * std::mem::size_of::<(u32, Vec3, Vec3)>())
+                .sum::<usize>()
+    }
+}
+
+fn limits_for(
+    particles: &Particles,
+    walls: &[PlaneWall],
+    table: &ContactTable,
+    v: f64,
+) -> TimeStepLimits {
+    // The smallest sphere of each material sets that material's limits.
+    let mut classes: Vec<SphereClass> = Vec::new();
+    for i in 0..particles.len() {
+        let (m, r) = (particles.material[i], particles.radius[i]);
+        match classes.iter_mut().find(|c| c.material == m) {
+            Some(c) if r < c.radius => {
+                c.radius = r;
+                c.mass = particles.mass[i];
+            }
+            Some(_) => {}
+            None => classes.push(SphereClass {
+                material: m,
+                radius: r,
+                mass: particles.mass[i],
+            }),
+        }
+    }
+    let mut wall_materials: Vec<MaterialId> = walls.iter().map(|w| w.material).collect();
+    wall_materials.sort_unstable();
+    wall_materials.dedup();
+    if classes.is_empty() {
+        return TimeStepLimits {
+            rayleigh: f64::INFINITY,
+            hertz_contact: f64::INFINITY,
+        };
+    }
+    time_step_limits(table, &classes, &wall_materials, v)
+}
+
+/// Splits the rows into `chunks` contiguous ranges of about equal work (pairs + walls + 1 each).
+fn balanced_rows(start: &[u32], n_walls: usize, chunks: usize) -> Vec<Range<usize>> {
+    let n = start.len() - 1;
+    let chunks = chunks.max(1);
+    if chunks == 1 || n < 2 * chunks {
+        return vec![0..n];
+    }
+    let work = |i: usize| start[i] as usize + i * (n_walls + 1);
+    let total = work(n);
+    let mut rows = Vec::with_capacity(chunks);
+    let mut lo = 0;
+    for c in 1..chunks {
+        let target = total * c / chunks;
+        let mut hi = lo;
+        while hi < n && work(hi) < target {
+            hi += 1;
+        }
+        rows.push(lo..hi);
+        lo = hi;
+    }
+    rows.push(lo..n);
+    rows
+}
+
+/// Read-only inputs of the contact kernel.
+struct KernelInput<'a> {
+    position: &'a [Vec3],
+    velocity: &'a [Vec3],
+    angular_velocity: &'a [Vec3],
+    radius: &'a [f64],
+    inv_mass: &'a [f64],
+    material: &'a [MaterialId],
+    start: &'a [u32],
+    partner: &'a [u32],
+    walls: &'a [PlaneWall],
+    table: &'a ContactTable,
+    dt: f64,
+}
+
+/// The contact state owned by one chunk of rows.
+struct ChunkState<'a> {
+    /// Pair histories of the chunk's rows.
+    history: &'a mut [Vec3],
+    /// Pair touching flags of the chunk's rows.
+    touching: &'a mut [u8],
+    /// Wall histories of the chunk's spheres, `[(i - first) * n_walls + w]`.
+    wall_history: &'a mut [Vec3],
+    /// Wall touching bits of the chunk's spheres.
+    wall_touching: &'a mut [u32],
+    /// Force slots of the chunk's spheres.
+    force: &'a mut [Vec3],
+    /// Torque slots of the chunk's spheres.
+    torque: &'a mut [Vec3],
+    /// Forces on spheres beyond the chunk.
+    overflow: &'a mut Overflow,
+}
+
+/// The integrated state of a range of spheres.
+struct SphereState<'a> {
+    x: &'a mut [Vec3],
+    v: &'a mut [Vec3],
+    w: &'a mut [Vec3],
+}
+
+/// Splits the first `len` elements off `slice`, leaving the rest in it.
+fn split_front<'a, T>(slice: &mut &'a mut [T], len: usize) -> &'a mut [T] {
+    let (front, rest) = std::mem::take(slice).split_at_mut(len);
+    *slice = rest;
+    front
+}
+
+/// `v += (F/m + g) kick`, `w += T/I kick`, `x += v drift` over one range of spheres. Returns the
+/// largest |v|^2 and whether a written component is not finite.
+#[allow(clippy::too_many_arguments)]
+fn integrate_range(
+    s: SphereState,
+    f: &[Vec3],
+    t: &[Vec3],
+    inv_m: &[f64],
+    inv_i: &[f64],
+    g: Vec3,
+    kick: f64,
+    drift: f64,
+) -> (f64, bool) {
+    let n = s.x.len();
+    let (x, v, w) = (s.x, &mut s.v[..n], &mut s.w[..n]);
+    let (f, t, inv_m, inv_i) = (&f[..n], &t[..n], &inv_m[..n], &inv_i[..n]);
+    let mut max_v2 = 0.0f64;
+    let mut bad = false;
+    for i in 0..n {
+        v[i] += (f[i] * inv_m[i] + g) * kick;
+        w[i] += t[i] * (inv_i[i] * kick);
+        x[i] += v[i] * drift;
+        max_v2 = max_v2.max(v[i].norm_squared());
+        bad |= !(finite3(&x[i]) & finite3(&v[i]) & finite3(&w[i]));
+    }
+    (max_v2, bad)
+}
+
+/// All three components finite (no short circuit, so the loop has no branch).
+#[inline(always)]
+fn finite3(v: &Vec3) -> bool {
+    v.x.is_finite() & v.y.is_finite() & v.z.is_finite()
+}
+
+/// Contacts of rows `rows`: every listed pair `(i, j > i)` and every wall against `i`.
+/// `state` holds these rows' histories, flags and force slots, which are overwritten; forces on
+/// spheres beyond the rows go to the chunk's overflow list.
+fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> KernelStats {
+    let mut stats = KernelStats::default();
+    let pair_base = inp.start[rows.start] as usize;
+    let n_walls = inp.walls.len();
+    let first = rows.start;
+    let end = rows.end;
+    let (force, torque) = (state.force, state.torque);
+    force.fill(Vec3::zeros());
+    torque.fill(Vec3::zeros());
+    state.overflow.clear();
+    for i in rows {
+        let xi = inp.position[i];
+        let vi = inp.velocity[i];
+        let wi = inp.angular_velocity[i];
+        let ri = inp.radius[i];
+        let inv_mi = inp.inv_mass[i];
+        let mat_i = inp.material[i];
+        let mut fi = Vec3::zeros();
+        let mut ti = Vec3::zeros();
+
+        for k in inp.start[i] as usize..inp.start[i + 1] as usize {
+            let j = inp.partner[k] as usize;
+            let d = inp.position[j] - xi;
+            let rj = inp.radius[j];
+            let rs = ri + rj;
+            let dist2 = d.norm_squared();
+            let local = k - pair_base;
+            if dist2 >= rs * rs {
+                state.touching[local] = 0;
+                continue;
+            }
+            let xi_t = &mut state.history[local];
+            if state.touching[local] == 0 {
+                // A new contact starts with no tangential displacement.
+                *xi_t = Vec3::zeros();
+                state.touching[local] = 1;
+            }
+            let dist = dist2.sqrt();
+            let n = d / dist;
+            let overlap = rs - dist;
+            // Velocity of j relative to i at the contact point.
+            let rel = inp.velocity[j] - vi - (wi * ri + inp.angular_velocity[j] * rj).cross(&n);
+            let geom = ContactGeometry {
+                overlap,
+                normal: n,
+                reduced_radius: ri * rj / rs,
+                reduced_mass: 1.0 / (inv_mi + inp.inv_mass[j]),
+                relative_velocity: rel,
+            };
+            let c = inp.table.get(mat_i, inp.material[j]);
+            let cf = hertz_mindlin(c, &geom, xi_t, inp.dt);
+            let arm = n.cross(&cf.tangential_on_i);
+            fi += cf.force_on_i;
+            ti += arm * ri;
+            if j < end {
+                force[j - first] -= cf.force_on_i;
+                torque[j - first] += arm * rj;
+            } else {
+                state.overflow.push((j as u32, -cf.force_on_i, arm * rj));
+            }
+            stats.contacts += 1;
+            let ratio = overlap / ri.min(rj);
+            if ratio > stats.max_ratio {
+                stats.max_ratio = ratio;
+                stats.max_ratio_particle = i;
+            }
+        }
+
+        let mut touching = state.wall_touching[i - first];
+        for (w, wall) in inp.walls.iter().enumerate() {
+            let overlap = ri - wall.distance(&xi);
+            let bit = 1u32 << w;
+            if overlap <= 0.0 {
+                touching &= !bit;
+                continue;
+            }
+            let xi_t = &mut state.wall_history[(i - first) * n_walls + w];
+            if touching & bit == 0 {
+                *xi_t = Vec3::zeros();
+                touching |= bit;
+            }
+            let n = -wall.normal;
+            let rel = -vi - (wi * ri).cross(&n);
+            let geom = ContactGeometry {
+                overlap,
+                normal: n,
+                reduced_radius: ri,
+                reduced_mass: 1.0 / inv_mi,
+                relative_velocity: rel,
+            };
+            let c = inp.table.get(mat_i, wall.material);
+            let cf = hertz_mindlin(c, &geom, xi_t, inp.dt);
+            fi += cf.force_on_i;
+            ti += n.cross(&cf.tangential_on_i) * ri;
+            stats.wall_contacts += 1;
+            let ratio = overlap / ri;
+            if ratio > stats.max_ratio {
+                stats.max_ratio = ratio;
+                stats.max_ratio_particle = i;
+            }
+        }
+        state.wall_touching[i - first] = touching;
+        force[i - first] += fi;
+        torque[i - first] += ti;
+    }
+    stats
+}

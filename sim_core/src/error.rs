@@ -1,0 +1,138 @@
+//! Typed errors at the boundaries of the physics core.
+//!
+//! [`ConfigError`] is returned while a scene or parameter set is loaded and validated: nothing is
+//! built from invalid input. [`SimError`] is returned by a running simulation when it detects a
+//! state it cannot continue from; the simulation never panics on bad physics.
+
+use thiserror::Error;
+
+/// Invalid input, detected before any simulation state is built. Every variant names the field.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum ConfigError {
+    /// A numeric field outside its valid range.
+    #[error("{field} = {value} is out of range: valid range is {valid}")]
+    OutOfRange {
+        field: String,
+        value: f64,
+        valid: &'static str,
+    },
+    /// A numeric field that is NaN or infinite.
+    #[error("{field} = {value} is not finite: valid range is {valid}")]
+    NotFinite {
+        field: String,
+        value: f64,
+        valid: &'static str,
+    },
+    /// A reference to a material, wall or file entry that does not exist.
+    #[error("{field} refers to unknown {what} '{name}'")]
+    UnknownReference {
+        field: String,
+        what: &'static str,
+        name: String,
+    },
+    /// A field that must not be empty.
+    #[error("{field} is empty: {why}")]
+    Empty { field: String, why: &'static str },
+    /// The requested time step is above the critical step and `force_time_step` is not set.
+    #[error(
+        "{field} = {value:e} s is above the critical time step {limit:e} s \
+         (min of Rayleigh {rayleigh:e} s and Hertz contact time {hertz:e} s); \
+         set force_time_step to run anyway"
+    )]
+    TimeStepAboveCritical {
+        field: String,
+        value: f64,
+        limit: f64,
+        rayleigh: f64,
+        hertz: f64,
+    },
+    /// A file that could not be read.
+    #[error("cannot read {path}: {message}")]
+    Io { path: String, message: String },
+    /// A YAML or CSV document that does not parse.
+    #[error("cannot parse {path}: {message}")]
+    Parse { path: String, message: String },
+}
+
+/// A failure detected while stepping. The state is left as it was when the failure was found,
+/// and the world refuses further steps until it is rebuilt.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum SimError {
+    /// A position, velocity or angular velocity became NaN or infinite.
+    #[error("non-finite {quantity} of particle {particle} at step {step}")]
+    NonFinite {
+        particle: usize,
+        step: u64,
+        quantity: &'static str,
+    },
+    /// An overlap beyond the valid range of the contact law, with the policy set to stop.
+    #[error(
+        "invalid regime at step {step}: overlap/radius = {ratio:.4} at particle {particle} \
+         exceeds the contact law's valid range {limit}"
+    )]
+    InvalidOverlap {
+        particle: usize,
+        step: u64,
+        ratio: f64,
+        limit: f64,
+    },
+    /// The world already failed; it must be rebuilt before it steps again.
+    #[error("the simulation failed earlier ({0}); rebuild it before stepping")]
+    AlreadyFailed(Box<SimError>),
+}
+
+/// Checks that `value` is finite and inside `[lo, hi]` / `(lo, hi)` as described by `valid`.
+///
+/// `lo_open`/`hi_open` select open ends. Used by every validator so messages look the same.
+pub(crate) fn check_range(
+    field: &str,
+    value: f64,
+    lo: f64,
+    lo_open: bool,
+    hi: f64,
+    hi_open: bool,
+    valid: &'static str,
+) -> Result<f64, ConfigError> {
+    if !value.is_finite() {
+        return Err(ConfigError::NotFinite {
+            field: field.to_string(),
+            value,
+            valid,
+        });
+    }
+    let above_lo = if lo_open { value > lo } else { value >= lo };
+    let below_hi = if hi_open { value < hi } else { value <= hi };
+    if above_lo && below_hi {
+        Ok(value)
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.to_string(),
+            value,
+            valid,
+        })
+    }
+}
+
+/// `value > 0`, finite.
+pub(crate) fn check_positive(field: &str, value: f64) -> Result<f64, ConfigError> {
+    check_range(field, value, 0.0, true, f64::INFINITY, true, "(0, inf)")
+}
+
+/// `value >= 0`, finite.
+pub(crate) fn check_non_negative(field: &str, value: f64) -> Result<f64, ConfigError> {
+    check_range(field, value, 0.0, false, f64::INFINITY, true, "[0, inf)")
+}
+
+/// Every component finite.
+pub(crate) fn check_finite3(field: &str, v: [f64; 3]) -> Result<[f64; 3], ConfigError> {
+    for (k, c) in v.iter().enumerate() {
+        if !c.is_finite() {
+            return Err(ConfigError::NotFinite {
+                field: format!("{field}[{k}]"),
+                value: *c,
+                valid: "finite",
+            });
+        }
+    }
+    Ok(v)
+}

@@ -1,0 +1,11 @@
+//! Physics core of the granular jamming gripper suite.
+//!
+//! Reproduces Götz et al., "Soft particles reinforce robotic grippers" (Granular Matter 2022):
+//! the DEM with Hertz-Mindlin contacts ([`dem`]) and the scenes it runs ([`scene`]). This crate
+//! has no clock and no transport: time and time step are arguments.
+
+pub mod dem;
+pub mod error;
+pub mod scene;
+
+pub use error::{ConfigError, SimError};
