@@ -108,6 +108,9 @@ pub struct DemWorld {
     wall_history: Vec<Vec3>,
     /// Bit `w` set where sphere `i` touched wall `w` at the last force evaluation.
     wall_touching: Vec<u32>,
+    /// Bit `w` set where sphere `i` was within `r + skin` of wall `w` at the last neighbour
+    /// build: only these walls can touch it before the next build.
+    wall_near: Vec<u32>,
     neighbors: NeighborList,
     table: ContactTable,
     settings: DemSettings,
@@ -213,6 +216,7 @@ impl DemWorld {
             failed: None,
             state_bad: false,
             wall_touching: vec![0; n],
+            wall_near: vec![0; n],
             settings,
         };
         world.update_neighbor_list(true);
@@ -337,12 +341,25 @@ impl DemWorld {
         if !force && self.displacement_bound <= 0.5 * self.neighbors.skin {
             return;
         }
-        self.neighbors
-            .rebuild(&self.particles.position, &self.particles.radius);
+        let p = &self.particles;
+        self.neighbors.rebuild(&p.position, &p.radius);
+        let skin = self.neighbors.skin;
+        for (i, near) in self.wall_near.iter_mut().enumerate() {
+            *near = 0;
+            for (w, wall) in self.walls.iter().enumerate() {
+                if wall.distance(&p.position[i]) < p.radius[i] + skin {
+                    *near |= 1 << w;
+                }
+            }
+        }
         self.displacement_bound = 0.0;
         self.diagnostics.neighbor_builds = self.neighbors.builds;
-        self.chunk_rows =
-            balanced_rows(&self.neighbors.start, self.walls.len(), self.overflow.len());
+        self.chunk_rows = balanced_rows(
+            &self.neighbors.start,
+            &self.neighbors.touching,
+            &self.wall_near,
+            self.overflow.len(),
+        );
     }
 
     /// Evaluates every sphere-sphere and sphere-wall contact: forces, torques, histories.
@@ -359,6 +376,7 @@ impl DemWorld {
             start: &self.neighbors.start,
             partner: &self.neighbors.partner,
             walls: &self.walls,
+            wall_near: &self.wall_near,
             table: &self.table,
             dt: self.dt,
         };
@@ -596,7 +614,8 @@ impl DemWorld {
         self.particles.heap_bytes()
             + self.neighbors.heap_bytes()
             + v3 * self.wall_history.capacity()
-            + std::mem::size_of::<u32>() * self.wall_touching.capacity()
+            + std::mem::size_of::<u32>()
+                * (self.wall_touching.capacity() + self.wall_near.capacity())
             + self
                 .overflow
                 .iter()
@@ -640,23 +659,42 @@ fn limits_for(
     time_step_limits(table, &classes, &wall_materials, v)
 }
 
-/// Splits the rows into `chunks` contiguous ranges of about equal work (pairs + walls + 1 each).
-fn balanced_rows(start: &[u32], n_walls: usize, chunks: usize) -> Vec<Range<usize>> {
+/// Work of a touching pair relative to a listed pair that does not touch (measured: the
+/// contact law costs about ten distance checks).
+const CONTACT_WEIGHT: usize = 10;
+
+/// Splits the rows into `chunks` contiguous ranges of about equal work: listed pairs, touching
+/// pairs (weighted by [`CONTACT_WEIGHT`]), near walls, and one per sphere. Depends only on the
+/// state, so a fixed thread count always gives the same split (and bit-identical results).
+fn balanced_rows(
+    start: &[u32],
+    touching: &[u8],
+    wall_near: &[u32],
+    chunks: usize,
+) -> Vec<Range<usize>> {
     let n = start.len() - 1;
     let chunks = chunks.max(1);
     if chunks == 1 || n < 2 * chunks {
         return vec![0..n];
     }
-    let work = |i: usize| start[i] as usize + i * (n_walls + 1);
-    let total = work(n);
+    let mut cumulative = Vec::with_capacity(n + 1);
+    let mut total = 0usize;
+    cumulative.push(0);
+    for i in 0..n {
+        let row = start[i] as usize..start[i + 1] as usize;
+        let touching_pairs: usize = touching[row.clone()].iter().map(|&t| t as usize).sum();
+        total += 1
+            + row.len()
+            + CONTACT_WEIGHT * touching_pairs
+            + (CONTACT_WEIGHT / 2) * wall_near[i].count_ones() as usize;
+        cumulative.push(total);
+    }
     let mut rows = Vec::with_capacity(chunks);
     let mut lo = 0;
     for c in 1..chunks {
         let target = total * c / chunks;
-        let mut hi = lo;
-        while hi < n && work(hi) < target {
-            hi += 1;
-        }
+        let hi = lo + cumulative[lo..=n].partition_point(|&w| w < target);
+        let hi = hi.min(n);
         rows.push(lo..hi);
         lo = hi;
     }
@@ -675,6 +713,7 @@ struct KernelInput<'a> {
     start: &'a [u32],
     partner: &'a [u32],
     walls: &'a [PlaneWall],
+    wall_near: &'a [u32],
     table: &'a ContactTable,
     dt: f64,
 }
@@ -730,11 +769,18 @@ fn integrate_range(
     let mut max_v2 = 0.0f64;
     let mut bad = false;
     for i in 0..n {
-        v[i] += (f[i] * inv_m[i] + g) * kick;
-        w[i] += t[i] * (inv_i[i] * kick);
-        x[i] += v[i] * drift;
-        max_v2 = max_v2.max(v[i].norm_squared());
-        bad |= !(finite3(&x[i]) & finite3(&v[i]) & finite3(&w[i]));
+        // NOTE: all loads before any store. The arrays are equal-sized allocations, so x[i],
+        // v[i] and w[i] share their address modulo 4096; a load after a store to an aliasing
+        // address stalls on a false dependency (measured: ~40 % of this loop).
+        let (xi, vi, wi) = (x[i], v[i], w[i]);
+        let vn = vi + (f[i] * inv_m[i] + g) * kick;
+        let wn = wi + t[i] * (inv_i[i] * kick);
+        let xn = xi + vn * drift;
+        x[i] = xn;
+        v[i] = vn;
+        w[i] = wn;
+        max_v2 = max_v2.max(vn.norm_squared());
+        bad |= !(finite3(&xn) & finite3(&vn) & finite3(&wn));
     }
     (max_v2, bad)
 }
@@ -768,33 +814,40 @@ fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> K
         let mut fi = Vec3::zeros();
         let mut ti = Vec3::zeros();
 
-        for k in inp.start[i] as usize..inp.start[i + 1] as usize {
-            let j = inp.partner[k] as usize;
+        let row = inp.start[i] as usize..inp.start[i + 1] as usize;
+        let local = row.start - pair_base..row.end - pair_base;
+        let pairs = inp.partner[row]
+            .iter()
+            .zip(state.touching[local.clone()].iter_mut())
+            .zip(state.history[local].iter_mut());
+        for ((&j, touch), xi_t) in pairs {
+            let j = j as usize;
             let d = inp.position[j] - xi;
             let rj = inp.radius[j];
             let rs = ri + rj;
             let dist2 = d.norm_squared();
-            let local = k - pair_base;
             if dist2 >= rs * rs {
-                state.touching[local] = 0;
+                *touch = 0;
                 continue;
             }
-            let xi_t = &mut state.history[local];
-            if state.touching[local] == 0 {
+            if *touch == 0 {
                 // A new contact starts with no tangential displacement.
                 *xi_t = Vec3::zeros();
-                state.touching[local] = 1;
+                *touch = 1;
             }
             let dist = dist2.sqrt();
-            let n = d / dist;
+            let n = d * (1.0 / dist);
             let overlap = rs - dist;
             // Velocity of j relative to i at the contact point.
             let rel = inp.velocity[j] - vi - (wi * ri + inp.angular_velocity[j] * rj).cross(&n);
+            // R* = r_i r_j / (r_i + r_j) and m* = 1 / (1/m_i + 1/m_j) from one division.
+            let inv_m_sum = inv_mi + inp.inv_mass[j];
+            let q = 1.0 / (rs * inv_m_sum);
             let geom = ContactGeometry {
                 overlap,
                 normal: n,
-                reduced_radius: ri * rj / rs,
-                reduced_mass: 1.0 / (inv_mi + inp.inv_mass[j]),
+                reduced_radius: ri * rj * inv_m_sum * q,
+                reduced_mass: rs * q,
                 relative_velocity: rel,
             };
             let c = inp.table.get(mat_i, inp.material[j]);
@@ -816,8 +869,13 @@ fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> K
             }
         }
 
-        let mut touching = state.wall_touching[i - first];
-        for (w, wall) in inp.walls.iter().enumerate() {
+        let near = inp.wall_near[i];
+        let mut touching = state.wall_touching[i - first] & near;
+        let mut candidates = near;
+        while candidates != 0 {
+            let w = candidates.trailing_zeros() as usize;
+            candidates &= candidates - 1;
+            let wall = &inp.walls[w];
             let overlap = ri - wall.distance(&xi);
             let bit = 1u32 << w;
             if overlap <= 0.0 {
