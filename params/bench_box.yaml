@@ -18,6 +18,8 @@ gripper_sim:
       max_overlap_ratio: 0.1
       # The spheres fall at most 6 cm: sqrt(2 g h) = 1.08 m/s.
       impact_velocity: 1.1
+      # The LIGGGHTS law exactly: unclamped normal force, b = -ln e / sqrt(ln^2 e + pi^2).
+      contact_variant: liggghts
       materials:
         bench:
           youngs_modulus: 1.0e7

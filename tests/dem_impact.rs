@@ -1,1 +1,144 @@
+//! Normal impacts against the analytic Hertz solution and the restitution law.
+//!
+//! Hertz (1882): `delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5)`, `t_c = 2.9433 delta_max / v`.
+//! Restitution: the Tsuji / LIGGGHTS damping reproduces the input e for every impact speed; the
+//! damping force sees the half-step velocity (as in LIGGGHTS), so the error is first order in dt
+//! (about 1.2 % at e = 0.1 and t_c/200, 0.6 % at t_c/400): the tests use t_c/400.
 
+use integration_tests::{effective_youngs, material, run_impact, settings, world};
+use sim_core::dem::timestep::{hertz_contact_time, hertz_max_overlap};
+use sim_core::dem::{Particles, PlaneWall, Vec3};
+
+const R: f64 = 0.002;
+const RHO: f64 = 2500.0;
+const E: f64 = 1.0e7;
+const NU: f64 = 0.245;
+
+fn sphere_mass() -> f64 {
+    RHO * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3)
+}
+
+/// Two spheres approaching along x at relative speed `v`.
+fn pair(v: f64, e: f64, steps_per_contact: f64) -> (sim_core::dem::DemWorld, f64, f64) {
+    let m = material(E, NU, e, 0.0, RHO);
+    let (m_star, r_star) = (sphere_mass() / 2.0, R / 2.0);
+    let t_c = hertz_contact_time(m_star, r_star, effective_youngs(&m), v);
+    let d_max = hertz_max_overlap(m_star, r_star, effective_youngs(&m), v);
+    let mut p = Particles::default();
+    p.push(Vec3::new(-R - 1e-5, 0.0, 0.0), R, RHO, 0);
+    p.push(Vec3::new(R + 1e-5, 0.0, 0.0), R, RHO, 0);
+    p.velocity[0] = Vec3::new(0.5 * v, 0.0, 0.0);
+    p.velocity[1] = Vec3::new(-0.5 * v, 0.0, 0.0);
+    let w = world(p, vec![], m, settings(t_c / steps_per_contact));
+    (w, t_c, d_max)
+}
+
+/// One sphere falling on the plane z = 0 at speed `v` (same material: E* as for a pair).
+fn on_wall(v: f64, e: f64, steps_per_contact: f64) -> (sim_core::dem::DemWorld, f64, f64) {
+    let m = material(E, NU, e, 0.0, RHO);
+    let (m_star, r_star) = (sphere_mass(), R);
+    let t_c = hertz_contact_time(m_star, r_star, effective_youngs(&m), v);
+    let d_max = hertz_max_overlap(m_star, r_star, effective_youngs(&m), v);
+    let mut p = Particles::default();
+    p.push(Vec3::new(0.0, 0.0, R + 1e-5), R, RHO, 0);
+    p.velocity[0] = Vec3::new(0.0, 0.0, -v);
+    let wall = PlaneWall {
+        point: Vec3::zeros(),
+        normal: Vec3::new(0.0, 0.0, 1.0),
+        material: 0,
+    };
+    let w = world(p, vec![wall], m, settings(t_c / steps_per_contact));
+    (w, t_c, d_max)
+}
+
+fn check_elastic(name: &str, (mut w, t_c, d_max): (sim_core::dem::DemWorld, f64, f64)) {
+    let imp = run_impact(&mut w, 100_000);
+    let err_t = (imp.duration - t_c).abs() / t_c;
+    let err_d = (imp.max_overlap - d_max).abs() / d_max;
+    println!(
+        "{name}: t_c sim {:.6e} s, Hertz {:.6e} s, rel err {:.2e}; delta_max sim {:.6e} m, Hertz {:.6e} m, rel err {:.2e} (tolerance 5e-3)",
+        imp.duration, t_c, err_t, imp.max_overlap, d_max, err_d
+    );
+    assert!(err_t < 5e-3, "{name}: contact time error {err_t:.2e}");
+    assert!(err_d < 5e-3, "{name}: max overlap error {err_d:.2e}");
+}
+
+#[test]
+fn elastic_sphere_sphere_matches_hertz() {
+    for v in [0.1, 1.0, 5.0] {
+        check_elastic(&format!("sphere-sphere v={v}"), pair(v, 1.0, 100.0));
+    }
+}
+
+#[test]
+fn elastic_sphere_wall_matches_hertz() {
+    for v in [0.1, 1.0, 5.0] {
+        check_elastic(&format!("sphere-wall v={v}"), on_wall(v, 1.0, 100.0));
+    }
+}
+
+#[test]
+fn restitution_is_reproduced_sphere_sphere() {
+    for e in [0.1, 0.3, 0.5, 0.7, 0.9] {
+        for v in [0.2, 2.0] {
+            let (mut w, _, _) = pair(v, e, 400.0);
+            let imp = run_impact(&mut w, 100_000);
+            let v_rel_after = imp.v_after_other.x - imp.v_after.x;
+            let e_sim = v_rel_after / v;
+            let err = (e_sim - e).abs() / e;
+            println!("sphere-sphere e_in {e} v {v}: e_sim {e_sim:.5}, rel err {err:.2e} (tolerance 1e-2)");
+            assert!(err < 0.01, "e = {e}: measured {e_sim}");
+        }
+    }
+}
+
+#[test]
+fn restitution_is_reproduced_sphere_wall() {
+    for e in [0.1, 0.3, 0.5, 0.7, 0.9] {
+        let v = 1.0;
+        let (mut w, _, _) = on_wall(v, e, 400.0);
+        let imp = run_impact(&mut w, 100_000);
+        let e_sim = imp.v_after.z / v;
+        let err = (e_sim - e).abs() / e;
+        println!("sphere-wall e_in {e}: e_sim {e_sim:.5}, rel err {err:.2e} (tolerance 1e-2)");
+        assert!(err < 0.01, "e = {e}: measured {e_sim}");
+    }
+}
+
+/// The contact law is symmetric: a head-on impact conserves momentum to rounding.
+#[test]
+fn impact_conserves_momentum() {
+    let (mut w, _, _) = pair(1.0, 0.5, 100.0);
+    let imp = run_impact(&mut w, 100_000);
+    let total = imp.v_after + imp.v_after_other;
+    println!("total momentum / m after impact: {total:?}");
+    assert!(total.norm() < 1e-12);
+}
+
+/// The restitution error comes from the time discretisation of the damping force (it sees the
+/// half-step velocity, as in LIGGGHTS) and falls with the step: this prints its order.
+#[test]
+fn restitution_error_converges_with_step() {
+    let e = 0.1;
+    let mut last: Option<(f64, f64)> = None;
+    let mut orders = Vec::new();
+    for steps in [50.0, 100.0, 200.0, 400.0, 800.0] {
+        let (mut w, t_c, _) = pair(1.0, e, steps);
+        let imp = run_impact(&mut w, 1_000_000);
+        let err = ((imp.v_after_other.x - imp.v_after.x) - e).abs() / e;
+        let dt = t_c / steps;
+        if let Some((dt0, err0)) = last {
+            let order = (err0 / err).ln() / (dt0 / dt).ln();
+            orders.push(order);
+            println!("dt = t_c/{steps}: rel err {err:.3e}, observed order {order:.2}");
+        } else {
+            println!("dt = t_c/{steps}: rel err {err:.3e}");
+        }
+        last = Some((dt, err));
+    }
+    let mean = orders.iter().sum::<f64>() / orders.len() as f64;
+    assert!(
+        mean > 0.8,
+        "restitution error should fall at least linearly with dt, order {mean:.2}"
+    );
+}

@@ -6,13 +6,16 @@
 //!
 //! - normal: `F_n = 4/3 E* s delta + gamma_n d(delta)/dt`, `gamma_n = 2 sqrt(5/6) b sqrt(2 E* s m*)`
 //!   (Hertz 1882; damping of Tsuji et al. 1992 in the LIGGGHTS form, `b` from the restitution,
-//!   [`super::material::damping_ratio_from_restitution`]). `F_n` is not clamped at zero, as in
-//!   LIGGGHTS, which is what makes the restitution exact;
+//!   `b` from the restitution). By default ([`super::material::ContactVariant::Consistent`])
+//!   `F_n` is clamped at zero, a contact never pulls, and `b` is calibrated so the restitution is
+//!   exact; the LIGGGHTS variant leaves `F_n` unclamped with the closed-form `b`;
 //! - tangential: Mindlin spring `k_t = 8 G* s` acting on the accumulated tangential displacement
 //!   `xi` (the contact history, kept in the current tangent plane), plus damping
 //!   `gamma_t = 2 sqrt(5/6) b sqrt(k_t m*)` on the sliding velocity while sticking;
 //! - Coulomb: if `k_t |xi| > mu |F_n|` the history is shortened so that `k_t |xi| = mu |F_n|`
-//!   and the tangential force is that capped spring force alone (LIGGGHTS `tangential history`).
+//!   and the force is that spring alone (gross sliding); otherwise it is spring + damping, which
+//!   the consistent variant also bounds by `mu F_n` (scaling the force, not the history) and the
+//!   LIGGGHTS variant does not.
 
 use super::material::PairConstants;
 use super::Vec3;
@@ -60,20 +63,29 @@ pub fn hertz_mindlin(
     let k_n = (4.0 / 3.0) * c.effective_youngs * s;
     // d(delta)/dt = -v_n
     let f_n = k_n * g.overlap - c.normal_damping * sqrt_s_m * v_n;
+    let f_n = if c.consistent { f_n.max(0.0) } else { f_n };
 
     // Tangential history: add this step's sliding, then keep it in the tangent plane.
     *xi += v_t * dt;
     *xi -= n * xi.dot(&n);
     let k_t = 8.0 * c.effective_shear * s;
     let spring = *xi * k_t;
+    let damping = v_t * (c.tangential_damping * sqrt_s_m);
     let cap = c.friction * f_n.abs();
     let f_t = if spring.norm_squared() > cap * cap {
-        // Gross sliding: shorten the spring to the Coulomb limit.
-        let scale = cap / (k_t * xi.norm());
-        *xi *= scale;
+        // Gross sliding: shorten the spring to the Coulomb limit; no damping while sliding.
+        *xi *= cap / (k_t * xi.norm());
         *xi * k_t
     } else {
-        spring + v_t * (c.tangential_damping * sqrt_s_m)
+        let f = spring + damping;
+        let f2 = f.norm_squared();
+        if c.consistent && f2 > cap * cap {
+            // Damping must not carry the force past the Coulomb limit either; the history
+            // (the elastic part) is left as it is.
+            f * (cap / f2.sqrt())
+        } else {
+            f
+        }
     };
     ContactForce {
         force_on_i: f_t - n * f_n,

@@ -16,7 +16,9 @@ mod world;
 /// 3-vector of f64 used throughout the core (m, m/s, N, ...).
 pub type Vec3 = nalgebra::Vector3<f64>;
 
-pub use material::{ContactTable, Material, MaterialId, MaterialSpec, PairConstants, PairOverride};
+pub use material::{
+    ContactTable, ContactVariant, Material, MaterialId, MaterialSpec, PairConstants, PairOverride,
+};
 pub use particles::Particles;
 pub use timestep::TimeStepLimits;
 pub use walls::PlaneWall;

@@ -6,8 +6,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::dem::{
-    ContactTable, DemSettings, DemWorld, MaterialId, MaterialSpec, OverlapPolicy, PairOverride,
-    Particles, PlaneWall, Vec3,
+    ContactTable, ContactVariant, DemSettings, DemWorld, MaterialId, MaterialSpec, OverlapPolicy,
+    PairOverride, Particles, PlaneWall, Vec3,
 };
 use crate::error::{check_finite3, check_non_negative, check_positive, ConfigError};
 
@@ -36,6 +36,9 @@ pub struct BoxSceneSpec {
     /// Characteristic impact speed for the Hertz contact time, m/s. Default 1.
     #[serde(default = "default_impact_velocity")]
     pub impact_velocity: f64,
+    /// How damping follows from restitution: `calibrated` (default) or `liggghts`.
+    #[serde(default)]
+    pub contact_variant: ContactVariant,
     /// Materials by name.
     pub materials: BTreeMap<String, MaterialSpec>,
     /// Restitution and friction of specific pairs, keyed `a/b`.
@@ -167,7 +170,7 @@ impl BoxSceneSpec {
             check.validate(&field)?;
             overrides.push((id_of(&field, a)?, id_of(&field, b)?, *o));
         }
-        let table = ContactTable::new(materials, &overrides);
+        let table = ContactTable::new(materials, &overrides, self.contact_variant);
 
         let p = &self.particles;
         let radius = check_positive("box_scene.particles.radius", p.radius)?;
