@@ -1,1 +1,138 @@
+//! Determinism: the same scene, seed and thread count give bit-identical states.
 
+use integration_tests::{material, TestRng};
+use sim_core::dem::{
+    ContactTable, ContactVariant, DemSettings, DemWorld, Particles, PlaneWall, Vec3,
+};
+
+/// 2000 frictional, damped spheres with seeded random start velocities falling into a box.
+fn pour(seed: u64, threads: usize) -> DemWorld {
+    let m = material(1e7, 0.245, 0.5, 0.3, 2500.0);
+    let mut rng = TestRng::new(seed);
+    let mut p = Particles::default();
+    for k in 0..2000 {
+        let (ix, iy, iz) = (k % 10, (k / 10) % 10, k / 100);
+        let x = Vec3::new(
+            ix as f64 * 0.0041 - 0.0205,
+            iy as f64 * 0.0041 - 0.0205,
+            0.0021 + iz as f64 * 0.0041,
+        );
+        p.push(x, 0.002, 2500.0, 0);
+        p.velocity[k] = Vec3::new(
+            rng.uniform() - 0.5,
+            rng.uniform() - 0.5,
+            rng.uniform() - 0.5,
+        ) * 0.4;
+    }
+    let walls = vec![
+        PlaneWall {
+            point: Vec3::zeros(),
+            normal: Vec3::z(),
+            material: 0,
+        },
+        PlaneWall {
+            point: Vec3::new(-0.025, 0.0, 0.0),
+            normal: Vec3::x(),
+            material: 0,
+        },
+        PlaneWall {
+            point: Vec3::new(0.025, 0.0, 0.0),
+            normal: -Vec3::x(),
+            material: 0,
+        },
+        PlaneWall {
+            point: Vec3::new(0.0, -0.025, 0.0),
+            normal: Vec3::y(),
+            material: 0,
+        },
+        PlaneWall {
+            point: Vec3::new(0.0, 0.025, 0.0),
+            normal: -Vec3::y(),
+            material: 0,
+        },
+    ];
+    let s = DemSettings {
+        time_step: Some(2e-5),
+        threads,
+        ..DemSettings::default()
+    };
+    DemWorld::new(
+        p,
+        walls,
+        ContactTable::new(vec![m], &[], ContactVariant::Consistent),
+        s,
+    )
+    .expect("pour")
+}
+
+fn state_bits(w: &DemWorld) -> Vec<u64> {
+    let p = w.particles();
+    let mut bits = Vec::new();
+    for i in 0..p.len() {
+        for v in [p.position[i], p.velocity[i], p.angular_velocity[i]] {
+            bits.extend(v.iter().map(|c| c.to_bits()));
+        }
+    }
+    bits
+}
+
+fn run_twice(threads: usize) {
+    let mut a = pour(42, threads);
+    let mut b = pour(42, threads);
+    a.run(5000).expect("run a");
+    b.run(5000).expect("run b");
+    let (sa, sb) = (state_bits(&a), state_bits(&b));
+    let differing = sa.iter().zip(&sb).filter(|(x, y)| x != y).count();
+    println!(
+        "threads {threads}: {} contacts, {} neighbour builds, {differing} of {} state words differ",
+        a.diagnostics().contacts,
+        a.diagnostics().neighbor_builds,
+        sa.len()
+    );
+    assert!(
+        a.diagnostics().contacts > 500,
+        "the pour must be in contact"
+    );
+    assert_eq!(differing, 0);
+}
+
+#[test]
+fn bit_identical_with_one_thread() {
+    run_twice(1);
+}
+
+#[test]
+fn bit_identical_with_two_threads() {
+    run_twice(2);
+}
+
+/// A different seed gives a different state (the comparison above can fail).
+#[test]
+fn different_seed_differs() {
+    let mut a = pour(42, 2);
+    let mut b = pour(43, 2);
+    a.run(200).expect("run a");
+    b.run(200).expect("run b");
+    assert_ne!(state_bits(&a), state_bits(&b));
+}
+
+/// Splitting a run into pieces does not change the result: `run(a); run(b)` equals `run(a + b)`
+/// up to the closing half kick, which is applied at the end of every run.
+#[test]
+fn run_in_pieces_matches_to_rounding() {
+    let mut a = pour(5, 1);
+    let mut b = pour(5, 1);
+    a.run(1000).expect("run a");
+    for _ in 0..10 {
+        b.run(100).expect("run b");
+    }
+    let worst = a
+        .particles()
+        .position
+        .iter()
+        .zip(&b.particles().position)
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
+    println!("largest position difference after 1000 steps in 1 vs 10 runs: {worst:.3e} m");
+    assert!(worst < 1e-9, "pieces diverged by {worst:.3e} m");
+}
