@@ -4,6 +4,7 @@
 //! the DEM with Hertz-Mindlin contacts ([`dem`]) and the scenes it runs ([`scene`]). This crate
 //! has no clock and no transport: time and time step are arguments.
 
+pub mod continuum;
 pub mod dem;
 pub mod error;
 pub mod scene;
