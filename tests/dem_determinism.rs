@@ -136,3 +136,49 @@ fn run_in_pieces_matches_to_rounding() {
     println!("largest position difference after 1000 steps in 1 vs 10 runs: {worst:.3e} m");
     assert!(worst < 1e-9, "pieces diverged by {worst:.3e} m");
 }
+
+/// Spatial renumbering changes nothing but the summation order: with a re-sort at every
+/// neighbour build, the pour follows the unsorted one to rounding level (contact histories
+/// follow their pairs through the renumbering), and stays deterministic.
+#[test]
+fn spatial_sorting_preserves_the_trajectory() {
+    let sorted_world = |threads| {
+        let w = pour(42, threads);
+        let mut s = w.settings().clone();
+        s.spatial_sort_every = 1;
+        let p = w.particles().clone();
+        DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("sorted pour")
+    };
+    let mut plain = pour(42, 1);
+    let mut sorted = sorted_world(1);
+    plain.run(3000).expect("plain");
+    sorted.run(3000).expect("sorted");
+    let sp = sorted.particles();
+    let renumbered = (0..sp.len()).filter(|&k| sp.id[k] as usize != k).count();
+    let mut worst = 0.0f64;
+    for k in 0..sp.len() {
+        let original = sp.id[k] as usize;
+        worst = worst.max((sp.position[k] - plain.particles().position[original]).norm());
+    }
+    println!(
+        "after 3000 steps, {} builds: {renumbered} of {} spheres renumbered; largest position difference to the unsorted run {worst:.3e} m; {} contacts",
+        sorted.diagnostics().neighbor_builds,
+        sp.len(),
+        sorted.diagnostics().contacts
+    );
+    assert!(renumbered > sp.len() / 2, "the sort must actually renumber");
+    assert!(
+        sorted.diagnostics().contacts > 500,
+        "frictional contacts with history must exist"
+    );
+    assert!(
+        worst < 1e-10,
+        "sorted run departs from the unsorted one by {worst:.3e} m"
+    );
+    // Deterministic with sorting too.
+    let mut again = sorted_world(2);
+    let mut twice = sorted_world(2);
+    again.run(1000).expect("again");
+    twice.run(1000).expect("twice");
+    assert_eq!(state_bits(&again), state_bits(&twice));
+}

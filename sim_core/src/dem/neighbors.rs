@@ -49,7 +49,10 @@ impl NeighborList {
     }
 
     /// Rebuilds the list for the current positions, keeping the history of pairs that stay listed.
-    pub fn rebuild(&mut self, position: &[Vec3], radius: &[f64]) {
+    ///
+    /// `old_index`, when the spheres were just renumbered (see [`NeighborList::spatial_order`]),
+    /// gives the previous index of each sphere, so histories follow their pairs.
+    pub fn rebuild(&mut self, position: &[Vec3], radius: &[f64], old_index: Option<&[u32]>) {
         let n = position.len();
         std::mem::swap(&mut self.start, &mut self.old_start);
         std::mem::swap(&mut self.partner, &mut self.old_partner);
@@ -98,12 +101,21 @@ impl NeighborList {
             for k in row_start..self.partner.len() {
                 let j = self.partner[k];
                 let (h, t) = if had_old {
-                    let old = self.old_start[i] as usize..self.old_start[i + 1] as usize;
+                    // The pair was listed under the smaller of its previous indices.
+                    let (oi, oj) = match old_index {
+                        Some(map) => (map[i], map[j as usize]),
+                        None => (i as u32, j),
+                    };
+                    let (row, partner) = (oi.min(oj) as usize, oi.max(oj));
+                    // The history is the displacement of the row's partner relative to the row's
+                    // sphere: it changes sign when the renumbering swaps the two roles.
+                    let sign = if oi < oj { 1.0 } else { -1.0 };
+                    let old = self.old_start[row] as usize..self.old_start[row + 1] as usize;
                     self.old_partner[old.clone()]
-                        .binary_search(&j)
+                        .binary_search(&partner)
                         .map(|pos| {
                             let k = old.start + pos;
-                            (self.old_history[k], self.old_touching[k])
+                            (self.old_history[k] * sign, self.old_touching[k])
                         })
                         .unwrap_or((Vec3::zeros(), 0))
                 } else {
@@ -115,6 +127,29 @@ impl NeighborList {
             self.start.push(self.partner.len() as u32);
         }
         self.builds += 1;
+    }
+
+    /// A renumbering of the spheres along a Morton (Z-order) curve through the neighbour cells:
+    /// `order[new] = old`. Spheres close in space get close indices, so the force loop's working
+    /// set no longer grows with the extent of the packing (LAMMPS sorts atoms for the same
+    /// reason). Ties keep the old order, so the result is deterministic.
+    pub fn spatial_order(&mut self, position: &[Vec3], radius: &[f64]) -> Vec<u32> {
+        if position.is_empty() {
+            return Vec::new();
+        }
+        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let grid = self.bin(position, 2.0 * r_max + self.skin);
+        let mut keyed: Vec<(u64, u32)> = self
+            .cell_of
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| {
+                let (x, y, z) = grid.coords(c as usize);
+                (morton3(x as u64, y as u64, z as u64), i as u32)
+            })
+            .collect();
+        keyed.sort_unstable();
+        keyed.into_iter().map(|(_, i)| i).collect()
     }
 
     /// Counting sort of the spheres into cells of edge at least `min_cell` (m).
@@ -193,6 +228,20 @@ impl NeighborList {
     }
 }
 
+/// Interleaves the low 21 bits of x, y and z (Morton / Z-order code).
+fn morton3(x: u64, y: u64, z: u64) -> u64 {
+    fn spread(mut v: u64) -> u64 {
+        v &= 0x1f_ffff;
+        v = (v | v << 32) & 0x001f_0000_0000_ffff;
+        v = (v | v << 16) & 0x001f_0000_ff00_00ff;
+        v = (v | v << 8) & 0x100f_00f0_0f00_f00f;
+        v = (v | v << 4) & 0x10c3_0c30_c30c_30c3;
+        v = (v | v << 2) & 0x1249_2492_4924_9249;
+        v
+    }
+    spread(x) | spread(y) << 1 | spread(z) << 2
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Grid {
     origin: Vec3,
@@ -241,7 +290,7 @@ mod tests {
         }
         let radius = vec![0.002; pos.len()];
         let mut list = NeighborList::new(0.0008);
-        list.rebuild(&pos, &radius);
+        list.rebuild(&pos, &radius, None);
         let mut brute = 0;
         for i in 0..pos.len() {
             for j in i + 1..pos.len() {
@@ -261,11 +310,58 @@ mod tests {
         let pos = vec![Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0039, 0.0, 0.0)];
         let radius = vec![0.002; 2];
         let mut list = NeighborList::new(0.0008);
-        list.rebuild(&pos, &radius);
+        list.rebuild(&pos, &radius, None);
         list.history[0] = Vec3::new(0.0, 1e-6, 0.0);
         list.touching[0] = 1;
-        list.rebuild(&pos, &radius);
+        list.rebuild(&pos, &radius, None);
         assert_eq!(list.history[0], Vec3::new(0.0, 1e-6, 0.0));
         assert_eq!(list.touching[0], 1);
+    }
+
+    /// After a renumbering the history follows its pair, whichever index is now the smaller.
+    #[test]
+    fn history_follows_renumbered_pairs() {
+        let pos = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(0.0039, 0.0, 0.0),
+            Vec3::new(0.02, 0.0, 0.0),
+        ];
+        let radius = vec![0.002; 3];
+        let mut list = NeighborList::new(0.0008);
+        list.rebuild(&pos, &radius, None);
+        assert_eq!(list.partner, vec![1]);
+        list.history[0] = Vec3::new(0.0, 2e-6, 0.0);
+        list.touching[0] = 1;
+        // New order: old 2, old 1, old 0 (the pair is now (1, 2), stored under new index 1).
+        let order = vec![2u32, 1, 0];
+        let renumbered: Vec<Vec3> = order.iter().map(|&o| pos[o as usize]).collect();
+        list.rebuild(&renumbered, &radius, Some(&order));
+        assert_eq!(list.start, vec![0, 0, 1, 1]);
+        assert_eq!(list.partner, vec![2]);
+        // Old sphere 0 is now the partner (index 2) of old sphere 1 (index 1): roles swapped.
+        assert_eq!(list.history[0], Vec3::new(0.0, -2e-6, 0.0));
+        assert_eq!(list.touching[0], 1);
+    }
+
+    #[test]
+    fn morton_order_interleaves() {
+        assert_eq!(morton3(1, 0, 0), 1);
+        assert_eq!(morton3(0, 1, 0), 2);
+        assert_eq!(morton3(0, 0, 1), 4);
+        assert_eq!(morton3(3, 3, 3), 63);
+        let mut list = NeighborList::new(0.0008);
+        let pos: Vec<Vec3> = (0..64)
+            .map(|k| {
+                Vec3::new(
+                    (k % 4) as f64 * 0.005,
+                    ((k / 4) % 4) as f64 * 0.005,
+                    (k / 16) as f64 * 0.005,
+                )
+            })
+            .collect();
+        let order = list.spatial_order(&pos, &vec![0.002; 64]);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..64).collect::<Vec<u32>>(), "a permutation");
     }
 }

@@ -26,6 +26,9 @@ pub struct Particles {
     pub force: Vec<Vec3>,
     /// Torque accumulated in the current step, N m.
     pub torque: Vec<Vec3>,
+    /// Index of each sphere in the order it was added. Equal to its position in the arrays
+    /// unless the world renumbers spheres spatially (`DemSettings::spatial_sort_every`).
+    pub id: Vec<u32>,
 }
 
 impl Particles {
@@ -53,6 +56,26 @@ impl Particles {
         self.material.push(material);
         self.force.push(Vec3::zeros());
         self.torque.push(Vec3::zeros());
+        self.id.push(self.id.len() as u32);
+    }
+
+    /// Renumbers the spheres: afterwards sphere `k` is the one that was `order[k]`.
+    pub(crate) fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            let permuted: Vec<T> = order.iter().map(|&o| v[o as usize]).collect();
+            *v = permuted;
+        }
+        apply(&mut self.position, order);
+        apply(&mut self.velocity, order);
+        apply(&mut self.angular_velocity, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.material, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.id, order);
     }
 
     /// Translational kinetic energy sum 1/2 m v^2, J (what LIGGGHTS's thermo `ke` prints).
@@ -95,5 +118,6 @@ impl Particles {
                 + self.inv_mass.capacity()
                 + self.inv_inertia.capacity())
             + std::mem::size_of::<MaterialId>() * self.material.capacity()
+            + std::mem::size_of::<u32>() * self.id.capacity()
     }
 }

@@ -42,6 +42,10 @@ pub struct DemSettings {
     pub impact_velocity: f64,
     /// Worker threads for the force computation. Results are bit-identical for a fixed count.
     pub threads: usize,
+    /// Renumber the spheres along a Morton curve every this many neighbour builds (0: never).
+    /// Keeps the force loop cache-friendly in large packings; sphere `i` of
+    /// [`DemWorld::particles`] is then the one with original index `particles().id[i]`.
+    pub spatial_sort_every: u64,
 }
 
 impl Default for DemSettings {
@@ -55,6 +59,7 @@ impl Default for DemSettings {
             overlap_policy: OverlapPolicy::Flag,
             impact_velocity: 1.0,
             threads: 1,
+            spatial_sort_every: 0,
         }
     }
 }
@@ -341,8 +346,18 @@ impl DemWorld {
         if !force && self.displacement_bound <= 0.5 * self.neighbors.skin {
             return;
         }
+        let sort_every = self.settings.spatial_sort_every;
+        if sort_every > 0 && self.neighbors.builds % sort_every == 0 {
+            let p = &self.particles;
+            let order = self.neighbors.spatial_order(&p.position, &p.radius);
+            self.renumber(&order);
+            let p = &self.particles;
+            self.neighbors.rebuild(&p.position, &p.radius, Some(&order));
+        } else {
+            let p = &self.particles;
+            self.neighbors.rebuild(&p.position, &p.radius, None);
+        }
         let p = &self.particles;
-        self.neighbors.rebuild(&p.position, &p.radius);
         let skin = self.neighbors.skin;
         for (i, near) in self.wall_near.iter_mut().enumerate() {
             *near = 0;
@@ -360,6 +375,21 @@ impl DemWorld {
             &self.wall_near,
             self.overflow.len(),
         );
+    }
+
+    /// Applies a renumbering `order[new] = old` to every per-sphere array.
+    fn renumber(&mut self, order: &[u32]) {
+        self.particles.permute(order);
+        let nw = self.walls.len();
+        let mut history = Vec::with_capacity(self.wall_history.len());
+        for &o in order {
+            history.extend_from_slice(&self.wall_history[o as usize * nw..(o as usize + 1) * nw]);
+        }
+        self.wall_history = history;
+        self.wall_touching = order
+            .iter()
+            .map(|&o| self.wall_touching[o as usize])
+            .collect();
     }
 
     /// Evaluates every sphere-sphere and sphere-wall contact: forces, torques, histories.

@@ -36,7 +36,10 @@ pub struct BoxSceneSpec {
     /// Characteristic impact speed for the Hertz contact time, m/s. Default 1.
     #[serde(default = "default_impact_velocity")]
     pub impact_velocity: f64,
-    /// How damping follows from restitution: `calibrated` (default) or `liggghts`.
+    /// Renumber the spheres spatially every this many neighbour builds (0: never). Default 0.
+    #[serde(default)]
+    pub spatial_sort_every: u64,
+    /// The law variant: `consistent` (default) or `liggghts`.
     #[serde(default)]
     pub contact_variant: ContactVariant,
     /// Materials by name.
@@ -230,6 +233,7 @@ impl BoxSceneSpec {
             overlap_policy: OverlapPolicy::Flag,
             impact_velocity: check_positive("box_scene.impact_velocity", self.impact_velocity)?,
             threads: 1,
+            spatial_sort_every: self.spatial_sort_every,
         };
         check_non_negative("box_scene.warmup_steps", self.warmup_steps as f64)?;
         Ok(BoxScene {
