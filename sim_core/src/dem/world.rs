@@ -2,8 +2,6 @@
 
 use std::ops::Range;
 
-use rayon::prelude::*;
-
 use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry};
 use super::material::{ContactTable, MaterialId};
 use super::neighbors::NeighborList;
@@ -136,9 +134,6 @@ pub struct DemWorld {
     /// Set when the integrator wrote a non-finite component this step.
     state_bad: bool,
 }
-
-/// Fewest spheres per parallel integration task.
-const INTEGRATION_MIN_CHUNK: usize = 1024;
 
 /// Most plane walls a world may have (their contact flags are one bit each in a `u32`).
 pub const MAX_WALLS: usize = 32;
@@ -307,9 +302,7 @@ impl DemWorld {
             &p.inv_mass[..],
             &p.inv_inertia[..],
         );
-        let n = p.position.len();
-        let threads = self.settings.threads;
-        if threads == 1 || n < 2 * INTEGRATION_MIN_CHUNK {
+        if self.chunk_rows.len() <= 1 {
             let state = SphereState {
                 x: &mut p.position,
                 v: &mut p.velocity,
@@ -317,27 +310,35 @@ impl DemWorld {
             };
             return integrate_range(state, f, t, inv_m, inv_i, g, kick, drift);
         }
-        let chunk = n.div_ceil(threads).max(INTEGRATION_MIN_CHUNK);
-        p.position
-            .par_chunks_mut(chunk)
-            .zip(p.velocity.par_chunks_mut(chunk))
-            .zip(p.angular_velocity.par_chunks_mut(chunk))
-            .enumerate()
-            .map(|(c, ((x, v), w))| {
-                let r = c * chunk..c * chunk + x.len();
-                let state = SphereState { x, v, w };
-                integrate_range(
-                    state,
-                    &f[r.clone()],
-                    &t[r.clone()],
-                    &inv_m[r.clone()],
-                    &inv_i[r],
-                    g,
-                    kick,
-                    drift,
-                )
-            })
-            .reduce(|| (0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
+        // NOTE: the same chunks as the force kernel, dispatched the same way, so each worker
+        // integrates the spheres whose rows it then evaluates and their data stays in its cache
+        // (splitting by count instead cost about a third of the kernel's speed on two cores).
+        let mut work = Vec::with_capacity(self.chunk_rows.len());
+        let (mut x, mut v, mut w): (&mut [Vec3], &mut [Vec3], &mut [Vec3]) =
+            (&mut p.position, &mut p.velocity, &mut p.angular_velocity);
+        for rows in &self.chunk_rows {
+            let k = rows.len();
+            let state = SphereState {
+                x: split_front(&mut x, k),
+                v: split_front(&mut v, k),
+                w: split_front(&mut w, k),
+            };
+            work.push((rows.clone(), state));
+        }
+        in_chunks(work, &|(r, state): (Range<usize>, SphereState)| {
+            integrate_range(
+                state,
+                &f[r.clone()],
+                &t[r.clone()],
+                &inv_m[r.clone()],
+                &inv_i[r],
+                g,
+                kick,
+                drift,
+            )
+        })
+        .into_iter()
+        .fold((0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
     }
 
     /// Rebuilds the neighbour list when needed and re-balances the thread chunks.
@@ -436,10 +437,7 @@ impl DemWorld {
             let (rows, state) = work.pop().expect("one chunk");
             contact_kernel(&input, rows, state)
         } else {
-            let stats: Vec<KernelStats> = work
-                .into_par_iter()
-                .map(|(rows, state)| contact_kernel(&input, rows, state))
-                .collect();
+            let stats = in_chunks(work, &|(rows, state)| contact_kernel(&input, rows, state));
             // Forces on spheres of later chunks, in chunk order: deterministic sums.
             for overflow in &self.overflow {
                 for &(j, f, t) in overflow {
@@ -771,6 +769,19 @@ struct SphereState<'a> {
     x: &'a mut [Vec3],
     v: &'a mut [Vec3],
     w: &'a mut [Vec3],
+}
+
+/// Runs `f` on every item in parallel by recursive `rayon::join`, returning the results in item
+/// order. The calling worker always takes the first half, so with two threads chunk 0 runs on
+/// the same worker every time (and the integrator and the force kernel share that affinity).
+fn in_chunks<T: Send, R: Send>(mut items: Vec<T>, f: &(impl Fn(T) -> R + Sync)) -> Vec<R> {
+    if items.len() <= 1 {
+        return items.into_iter().map(f).collect();
+    }
+    let tail = items.split_off(items.len() / 2);
+    let (mut head, tail) = rayon::join(|| in_chunks(items, f), || in_chunks(tail, f));
+    head.extend(tail);
+    head
 }
 
 /// Splits the first `len` elements off `slice`, leaving the rest in it.
