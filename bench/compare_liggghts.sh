@@ -5,6 +5,10 @@
 #   bench/compare_liggghts.sh              # the 5200-sphere box of shared/bench (1 and 2 threads)
 #   bench/compare_liggghts.sh --scaling    # also 5200, 20000 and 80000 spheres (make-box)
 #
+# Timings on a shared VM swing by +-15 % from run to run, so each configuration runs REPEAT times
+# (default 3 for the bench box, 1 for the scaling sizes), alternating the four configurations,
+# and the median throughput is reported with the range.
+#
 # Installs LIGGGHTS from Debian if it is missing. Writes results/liggghts-compare/data.csv and,
 # with --scaling, results/throughput/data.csv.
 set -euo pipefail
@@ -50,20 +54,31 @@ run_jamgrip() {
     END { printf "%s %s %s %s %s\n", p, z, c, k, b }'
 }
 
-compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT -> prints, appends to $csv
-  local label=$1 scene=$2 ldir=$3 linput=$4
-  read -r l1 lz lc lk < <(run_liggghts "$ldir" "$linput" 1)
-  read -r l2 _ _ _ < <(run_liggghts "$ldir" "$linput" 2)
-  read -r j1 jz jc jk jb < <(run_jamgrip "$scene" 1)
-  read -r j2 jz2 jc2 jk2 _ < <(run_jamgrip "$scene" 2)
+median() { tr ' ' '\n' | grep . | sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
+range() { tr ' ' '\n' | grep . | sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%.2f-%.2fM", lo / 1e6, hi / 1e6 }'; }
+
+compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT REPEAT -> prints, appends to $csv
+  local label=$1 scene=$2 ldir=$3 linput=$4 repeat=$5
+  local all_l1="" all_l2="" all_j1="" all_j2="" l1 l2 j1 j2 lz lc lk jz jc jk jb jz2 jc2 jk2
+  for _ in $(seq "$repeat"); do
+    read -r l1 lz lc lk < <(run_liggghts "$ldir" "$linput" 1)
+    read -r j1 jz jc jk jb < <(run_jamgrip "$scene" 1)
+    read -r l2 _ _ _ < <(run_liggghts "$ldir" "$linput" 2)
+    read -r j2 jz2 jc2 jk2 _ < <(run_jamgrip "$scene" 2)
+    all_l1="$all_l1 $l1"; all_l2="$all_l2 $l2"; all_j1="$all_j1 $j1"; all_j2="$all_j2 $j2"
+  done
+  l1=$(echo "$all_l1" | median); l2=$(echo "$all_l2" | median)
+  j1=$(echo "$all_j1" | median); j2=$(echo "$all_j2" | median)
   awk -v label="$label" -v l1="$l1" -v l2="$l2" -v j1="$j1" -v j2="$j2" -v lz="$lz" -v lc="$lc" \
-      -v lk="$lk" -v jz="$jz" -v jc="$jc" -v jk="$jk" -v jb="$jb" -v jz2="$jz2" -v jc2="$jc2" 'BEGIN {
+      -v lk="$lk" -v jz="$jz" -v jc="$jc" -v jk="$jk" -v jb="$jb" -v jz2="$jz2" -v jc2="$jc2" \
+      -v repeat="$repeat" -v r1="$(echo "$all_l1" | range)" -v r2="$(echo "$all_l2" | range)" \
+      -v r3="$(echo "$all_j1" | range)" -v r4="$(echo "$all_j2" | range)" 'BEGIN {
     best = (l2 > l1) ? l2 : l1
-    printf "== %s\n", label
-    printf "liggghts_1proc_particle_steps_per_second: %.0f\n", l1
-    printf "liggghts_2proc_particle_steps_per_second: %.0f\n", l2
-    printf "jamgrip_1thread_particle_steps_per_second: %.0f\n", j1
-    printf "jamgrip_2thread_particle_steps_per_second: %.0f\n", j2
+    printf "== %s (median of %d alternating runs; range in brackets)\n", label, repeat
+    printf "liggghts_1proc_particle_steps_per_second: %.0f [%s]\n", l1, r1
+    printf "liggghts_2proc_particle_steps_per_second: %.0f [%s]\n", l2, r2
+    printf "jamgrip_1thread_particle_steps_per_second: %.0f [%s]\n", j1, r3
+    printf "jamgrip_2thread_particle_steps_per_second: %.0f [%s]\n", j2, r4
     printf "ratio_1thread_vs_liggghts_1proc: %.2f\n", j1 / l1
     printf "ratio_2thread_vs_liggghts_1proc: %.2f\n", j2 / l1
     printf "ratio_2thread_vs_liggghts_best: %.2f\n", j2 / best
@@ -72,22 +87,24 @@ compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT -> prints, appends
     printf "kinetic_energy_j: liggghts %s jamgrip %s\n", lk, jk
     printf "jamgrip_bytes_per_particle: %s\n", jb
   }'
-  echo "$label,$l1,$l2,$j1,$j2,$lz,$jz,$lc,$jc,$lk,$jk,$jb" >>"$csv"
+  echo "$label,$repeat,$l1,$l2,$j1,$j2,$lz,$jz,$lc,$jc,$lk,$jk,$jb" >>"$csv"
 }
+
+header="case,repeats,liggghts_1proc_pss,liggghts_2proc_pss,jamgrip_1thread_pss,jamgrip_2thread_pss,liggghts_mean_height_m,jamgrip_mean_height_m,liggghts_mean_coordination,jamgrip_mean_coordination,liggghts_kinetic_energy_j,jamgrip_kinetic_energy_j,jamgrip_bytes_per_particle"
 
 mkdir -p results/liggghts-compare
 csv=results/liggghts-compare/data.csv
-echo "case,liggghts_1proc_pss,liggghts_2proc_pss,jamgrip_1thread_pss,jamgrip_2thread_pss,liggghts_mean_height_m,jamgrip_mean_height_m,liggghts_mean_coordination,jamgrip_mean_coordination,liggghts_kinetic_energy_j,jamgrip_kinetic_energy_j,jamgrip_bytes_per_particle" >"$csv"
-compare "bench_box (5200 spheres, shared/bench/liggghts_box.in)" params/bench_box.yaml bench liggghts_box.in
+echo "$header" >"$csv"
+compare "bench_box (5200 spheres, shared/bench/liggghts_box.in)" params/bench_box.yaml bench liggghts_box.in "${REPEAT:-3}"
 
 if [ "${1:-}" = "--scaling" ]; then
   mkdir -p results/throughput
   csv=results/throughput/data.csv
-  echo "case,liggghts_1proc_pss,liggghts_2proc_pss,jamgrip_1thread_pss,jamgrip_2thread_pss,liggghts_mean_height_m,jamgrip_mean_height_m,liggghts_mean_coordination,jamgrip_mean_coordination,liggghts_kinetic_energy_j,jamgrip_kinetic_energy_j,jamgrip_bytes_per_particle" >"$csv"
+  echo "$header" >"$csv"
   for n in 5200 20000 80000; do
     dir=$(mktemp -d)
     "$jamgrip" make-box --particles "$n" --out "$dir" >/dev/null
-    compare "$n" "$dir/box.yaml" "$dir" liggghts_box.in
+    compare "$n" "$dir/box.yaml" "$dir" liggghts_box.in "${SCALING_REPEAT:-1}"
     rm -rf "$dir"
   done
 fi

@@ -376,3 +376,24 @@ fn overlap_beyond_valid_range_is_flagged_or_stops() {
         "the stiff pair did collide"
     );
 }
+
+/// With the stop policy, a start state already beyond the valid overlap is refused at build time.
+#[test]
+fn invalid_initial_overlap_is_refused_with_stop_policy() {
+    let (mut p, m) = two_spheres(0.0, 0.0, 1e7);
+    p.position[1] = Vec3::new(0.001, 0.0, 0.0); // centres 3 mm apart: overlap 1 mm = 0.5 r
+    let table = ContactTable::new(vec![m], &[], ContactVariant::Consistent);
+    let stop = DemSettings {
+        overlap_policy: OverlapPolicy::Stop,
+        ..settings(1e-6)
+    };
+    let err = DemWorld::new(p.clone(), vec![], table.clone(), stop)
+        .err()
+        .expect("refused");
+    println!("{err}");
+    assert!(matches!(err, ConfigError::InvalidInitialState(_)));
+    assert!(err.to_string().contains("overlap/radius = 0.5000"));
+    // The flag policy builds it and records the event.
+    let w = DemWorld::new(p, vec![], table, settings(1e-6)).expect("flag policy builds");
+    assert!(w.diagnostics().invalid_overlap.is_some());
+}

@@ -52,6 +52,12 @@ pub enum ConfigError {
     /// A YAML or CSV document that does not parse.
     #[error("cannot parse {path}: {message}")]
     Parse { path: String, message: String },
+    /// The start state is already outside the model (with the stop policy for overlaps).
+    #[error("invalid initial state: {0}")]
+    InvalidInitialState(String),
+    /// The worker threads could not be started.
+    #[error("cannot start {threads} worker threads: {message}")]
+    ThreadPool { threads: usize, message: String },
 }
 
 /// A failure detected while stepping. The state is left as it was when the failure was found,
@@ -116,11 +122,6 @@ pub(crate) fn check_range(
 /// `value > 0`, finite.
 pub(crate) fn check_positive(field: &str, value: f64) -> Result<f64, ConfigError> {
     check_range(field, value, 0.0, true, f64::INFINITY, true, "(0, inf)")
-}
-
-/// `value >= 0`, finite.
-pub(crate) fn check_non_negative(field: &str, value: f64) -> Result<f64, ConfigError> {
-    check_range(field, value, 0.0, false, f64::INFINITY, true, "[0, inf)")
 }
 
 /// Every component finite.

@@ -8,6 +8,7 @@
 pub mod hertz_mindlin;
 pub mod material;
 pub mod neighbors;
+mod parallel;
 pub mod particles;
 pub mod timestep;
 pub mod walls;

@@ -7,6 +7,8 @@
 //! be missed in between (LAMMPS/LIGGGHTS `neighbor bin` with `check yes`); the world tracks
 //! that displacement as the bound `sum over steps of max |v| dt`, which needs no position copy.
 
+use std::ops::Range;
+
 use super::Vec3;
 
 /// Half neighbour list with per-pair contact history.
@@ -53,12 +55,23 @@ impl NeighborList {
     /// `old_index`, when the spheres were just renumbered (see [`NeighborList::spatial_order`]),
     /// gives the previous index of each sphere, so histories follow their pairs.
     pub fn rebuild(&mut self, position: &[Vec3], radius: &[f64], old_index: Option<&[u32]>) {
+        self.rebuild_in_parts(position, radius, old_index, 1);
+    }
+
+    /// [`NeighborList::rebuild`] with the rows built in `parts` contiguous parts in parallel
+    /// (rayon). The list is the same for every `parts`: rows are concatenated in order.
+    pub fn rebuild_in_parts(
+        &mut self,
+        position: &[Vec3],
+        radius: &[f64],
+        old_index: Option<&[u32]>,
+        parts: usize,
+    ) {
         let n = position.len();
         std::mem::swap(&mut self.start, &mut self.old_start);
         std::mem::swap(&mut self.partner, &mut self.old_partner);
         std::mem::swap(&mut self.history, &mut self.old_history);
         std::mem::swap(&mut self.touching, &mut self.old_touching);
-        let had_old = self.old_start.len() == n + 1;
         self.start.clear();
         self.partner.clear();
         self.history.clear();
@@ -68,63 +81,27 @@ impl NeighborList {
             self.builds += 1;
             return;
         }
-
         let r_max = radius.iter().cloned().fold(0.0, f64::max);
         let grid = self.bin(position, 2.0 * r_max + self.skin);
-
-        for i in 0..n {
-            let xi = position[i];
-            let ri = radius[i];
-            let (cx, cy, cz) = grid.coords(self.cell_of[i] as usize);
-            for z in cz.saturating_sub(1)..=(cz + 1).min(grid.dims[2] - 1) {
-                for y in cy.saturating_sub(1)..=(cy + 1).min(grid.dims[1] - 1) {
-                    for x in cx.saturating_sub(1)..=(cx + 1).min(grid.dims[0] - 1) {
-                        let c = grid.index(x, y, z);
-                        let items = &self.cell_items
-                            [self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
-                        for &j in items {
-                            let j = j as usize;
-                            if j <= i {
-                                continue;
-                            }
-                            let cut = ri + radius[j] + self.skin;
-                            if (position[j] - xi).norm_squared() < cut * cut {
-                                self.partner.push(j as u32);
-                            }
-                        }
-                    }
-                }
-            }
-            let row_start = *self.start.last().unwrap_or(&0) as usize;
-            // Deterministic row order independent of the cell layout: by partner index.
-            self.partner[row_start..].sort_unstable();
-            for k in row_start..self.partner.len() {
-                let j = self.partner[k];
-                let (h, t) = if had_old {
-                    // The pair was listed under the smaller of its previous indices.
-                    let (oi, oj) = match old_index {
-                        Some(map) => (map[i], map[j as usize]),
-                        None => (i as u32, j),
-                    };
-                    let (row, partner) = (oi.min(oj) as usize, oi.max(oj));
-                    // The history is the displacement of the row's partner relative to the row's
-                    // sphere: it changes sign when the renumbering swaps the two roles.
-                    let sign = if oi < oj { 1.0 } else { -1.0 };
-                    let old = self.old_start[row] as usize..self.old_start[row + 1] as usize;
-                    self.old_partner[old.clone()]
-                        .binary_search(&partner)
-                        .map(|pos| {
-                            let k = old.start + pos;
-                            (self.old_history[k] * sign, self.old_touching[k])
-                        })
-                        .unwrap_or((Vec3::zeros(), 0))
-                } else {
-                    (Vec3::zeros(), 0)
-                };
-                self.history.push(h);
-                self.touching.push(t);
-            }
-            self.start.push(self.partner.len() as u32);
+        let builder = RowBuilder {
+            list: self,
+            grid,
+            position,
+            radius,
+            old_index,
+            had_old: self.old_start.len() == n + 1,
+        };
+        let parts = parts.clamp(1, n);
+        let bounds: Vec<Range<usize>> = (0..parts)
+            .map(|k| k * n / parts..(k + 1) * n / parts)
+            .collect();
+        let built = super::parallel::in_chunks(bounds, &|rows: Range<usize>| builder.rows(rows));
+        for rows in built {
+            let base = self.partner.len() as u32;
+            self.start.extend(rows.end.iter().map(|&e| base + e));
+            self.partner.extend_from_slice(&rows.partner);
+            self.history.extend_from_slice(&rows.history);
+            self.touching.extend_from_slice(&rows.touching);
         }
         self.builds += 1;
     }
@@ -225,6 +202,99 @@ impl NeighborList {
             + self.touching.capacity()
             + self.old_touching.capacity()
             + v3 * (self.history.capacity() + self.old_history.capacity())
+    }
+}
+
+/// Rows built by one part of a rebuild: `end[k]` is the end of its k-th row within `partner`.
+struct BuiltRows {
+    end: Vec<u32>,
+    partner: Vec<u32>,
+    history: Vec<Vec3>,
+    touching: Vec<u8>,
+}
+
+/// Everything a part of a rebuild reads: the binned spheres and the previous list.
+struct RowBuilder<'a> {
+    list: &'a NeighborList,
+    grid: Grid,
+    position: &'a [Vec3],
+    radius: &'a [f64],
+    old_index: Option<&'a [u32]>,
+    had_old: bool,
+}
+
+impl RowBuilder<'_> {
+    /// Builds rows `rows`: partners `j > i` within `r_i + r_j + skin`, sorted by index, each with
+    /// the history and touching flag it had in the previous list (zero if it was not listed).
+    fn rows(&self, rows: Range<usize>) -> BuiltRows {
+        let (l, g) = (self.list, &self.grid);
+        let mut out = BuiltRows {
+            end: Vec::with_capacity(rows.len()),
+            partner: Vec::new(),
+            history: Vec::new(),
+            touching: Vec::new(),
+        };
+        for i in rows {
+            let xi = self.position[i];
+            let ri = self.radius[i];
+            let row_start = out.partner.len();
+            let (cx, cy, cz) = g.coords(l.cell_of[i] as usize);
+            for z in cz.saturating_sub(1)..=(cz + 1).min(g.dims[2] - 1) {
+                for y in cy.saturating_sub(1)..=(cy + 1).min(g.dims[1] - 1) {
+                    for x in cx.saturating_sub(1)..=(cx + 1).min(g.dims[0] - 1) {
+                        let c = g.index(x, y, z);
+                        let items =
+                            &l.cell_items[l.cell_start[c] as usize..l.cell_start[c + 1] as usize];
+                        for &j in items {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let cut = ri + self.radius[j] + l.skin;
+                            if (self.position[j] - xi).norm_squared() < cut * cut {
+                                out.partner.push(j as u32);
+                            }
+                        }
+                    }
+                }
+            }
+            // Deterministic row order independent of the cell layout: by partner index.
+            out.partner[row_start..].sort_unstable();
+            for k in row_start..out.partner.len() {
+                let (h, t) = self.previous(i, out.partner[k] as usize);
+                out.history.push(h);
+                out.touching.push(t);
+            }
+            out.end.push(out.partner.len() as u32);
+        }
+        out
+    }
+
+    /// History and touching flag of the pair (i, j) in the previous list.
+    fn previous(&self, i: usize, j: usize) -> (Vec3, u8) {
+        if !self.had_old {
+            return (Vec3::zeros(), 0);
+        }
+        let l = self.list;
+        // The pair was listed under the smaller of its previous indices.
+        let (oi, oj) = match self.old_index {
+            Some(map) => (map[i], map[j]),
+            None => (i as u32, j as u32),
+        };
+        let (row, partner) = (oi.min(oj) as usize, oi.max(oj));
+        // The history is the displacement of the row's partner relative to the row's sphere:
+        // it changes sign when the renumbering swaps the two roles.
+        let sign = if oi < oj { 1.0 } else { -1.0 };
+        let old = l.old_start[row] as usize..l.old_start[row + 1] as usize;
+        l.old_partner[old.clone()]
+            .binary_search(&partner)
+            .map(|pos| {
+                (
+                    l.old_history[old.start + pos] * sign,
+                    l.old_touching[old.start + pos],
+                )
+            })
+            .unwrap_or((Vec3::zeros(), 0))
     }
 }
 
@@ -341,6 +411,40 @@ mod tests {
         // Old sphere 0 is now the partner (index 2) of old sphere 1 (index 1): roles swapped.
         assert_eq!(list.history[0], Vec3::new(0.0, -2e-6, 0.0));
         assert_eq!(list.touching[0], 1);
+    }
+
+    /// Building the rows in parts gives exactly the serial list, histories included.
+    #[test]
+    fn parallel_build_equals_serial() {
+        let mut state = 99u64;
+        let mut rnd = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pos: Vec<Vec3> = (0..800)
+            .map(|_| Vec3::new(rnd() * 0.04, rnd() * 0.04, rnd() * 0.04))
+            .collect();
+        let radius = vec![0.002; pos.len()];
+        let mut serial = NeighborList::new(0.0008);
+        serial.rebuild(&pos, &radius, None);
+        for (k, h) in serial.history.iter_mut().enumerate() {
+            *h = Vec3::new(k as f64, 0.0, 0.0);
+            serial.touching[k] = (k % 2) as u8;
+        }
+        let mut parallel = serial.clone();
+        let moved: Vec<Vec3> = pos.iter().map(|p| p + Vec3::new(1e-4, 0.0, 0.0)).collect();
+        serial.rebuild(&moved, &radius, None);
+        parallel.rebuild_in_parts(&moved, &radius, None, 3);
+        assert_eq!(serial.start, parallel.start);
+        assert_eq!(serial.partner, parallel.partner);
+        assert_eq!(serial.history, parallel.history);
+        assert_eq!(serial.touching, parallel.touching);
+        assert!(
+            serial.touching.iter().any(|&t| t == 1),
+            "histories were carried"
+        );
     }
 
     #[test]

@@ -5,6 +5,7 @@ use std::ops::Range;
 use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry};
 use super::material::{ContactTable, MaterialId};
 use super::neighbors::NeighborList;
+use super::parallel::{in_chunks, split_front};
 use super::particles::Particles;
 use super::timestep::{time_step_limits, SphereClass, TimeStepLimits};
 use super::walls::PlaneWall;
@@ -188,8 +189,8 @@ impl DemWorld {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(settings.threads)
                     .build()
-                    .map_err(|e| ConfigError::Parse {
-                        path: "threads".into(),
+                    .map_err(|e| ConfigError::ThreadPool {
+                        threads: settings.threads,
                         message: e.to_string(),
                     })?,
             )
@@ -221,10 +222,10 @@ impl DemWorld {
         };
         world.update_neighbor_list(true);
         world.compute_contact_forces();
-        world.check_state().map_err(|e| ConfigError::Parse {
-            path: "initial state".into(),
-            message: e.to_string(),
-        })?;
+        // With the stop policy, a start state that already overlaps too far is refused.
+        world
+            .check_state()
+            .map_err(|e| ConfigError::InvalidInitialState(e.to_string()))?;
         Ok(world)
     }
 
@@ -353,10 +354,16 @@ impl DemWorld {
             let order = self.neighbors.spatial_order(&p.position, &p.radius);
             self.renumber(&order);
             let p = &self.particles;
-            self.neighbors.rebuild(&p.position, &p.radius, Some(&order));
+            self.neighbors.rebuild_in_parts(
+                &p.position,
+                &p.radius,
+                Some(&order),
+                self.settings.threads,
+            );
         } else {
             let p = &self.particles;
-            self.neighbors.rebuild(&p.position, &p.radius, None);
+            self.neighbors
+                .rebuild_in_parts(&p.position, &p.radius, None, self.settings.threads);
         }
         let p = &self.particles;
         let skin = self.neighbors.skin;
@@ -769,26 +776,6 @@ struct SphereState<'a> {
     x: &'a mut [Vec3],
     v: &'a mut [Vec3],
     w: &'a mut [Vec3],
-}
-
-/// Runs `f` on every item in parallel by recursive `rayon::join`, returning the results in item
-/// order. The calling worker always takes the first half, so with two threads chunk 0 runs on
-/// the same worker every time (and the integrator and the force kernel share that affinity).
-fn in_chunks<T: Send, R: Send>(mut items: Vec<T>, f: &(impl Fn(T) -> R + Sync)) -> Vec<R> {
-    if items.len() <= 1 {
-        return items.into_iter().map(f).collect();
-    }
-    let tail = items.split_off(items.len() / 2);
-    let (mut head, tail) = rayon::join(|| in_chunks(items, f), || in_chunks(tail, f));
-    head.extend(tail);
-    head
-}
-
-/// Splits the first `len` elements off `slice`, leaving the rest in it.
-fn split_front<'a, T>(slice: &mut &'a mut [T], len: usize) -> &'a mut [T] {
-    let (front, rest) = std::mem::take(slice).split_at_mut(len);
-    *slice = rest;
-    front
 }
 
 /// `v += (F/m + g) kick`, `w += T/I kick`, `x += v drift` over one range of spheres. Returns the

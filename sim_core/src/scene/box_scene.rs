@@ -9,7 +9,7 @@ use crate::dem::{
     ContactTable, ContactVariant, DemSettings, DemWorld, MaterialId, MaterialSpec, OverlapPolicy,
     PairOverride, Particles, PlaneWall, Vec3,
 };
-use crate::error::{check_finite3, check_non_negative, check_positive, ConfigError};
+use crate::error::{check_finite3, check_positive, ConfigError};
 
 /// The `box_scene` block of a parameter file, as written (unvalidated).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -235,7 +235,6 @@ impl BoxSceneSpec {
             threads: 1,
             spatial_sort_every: self.spatial_sort_every,
         };
-        check_non_negative("box_scene.warmup_steps", self.warmup_steps as f64)?;
         Ok(BoxScene {
             particles,
             walls,
