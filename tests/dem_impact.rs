@@ -3,7 +3,7 @@
 //! Hertz (1882): `delta_max = (15 m* v^2 / (16 E* sqrt(R*)))^(2/5)`, `t_c = 2.9433 delta_max / v`.
 //! Restitution: the Tsuji / LIGGGHTS damping reproduces the input e for every impact speed; the
 //! damping force sees the half-step velocity (as in LIGGGHTS), so the error is first order in dt
-//! (about 1.2 % at e = 0.1 and t_c/200, 0.6 % at t_c/400): the tests use t_c/400.
+//! (about 1.3 % at e = 0.1 and t_c/200, 0.5 % at t_c/400): the tests use t_c/400.
 
 use integration_tests::{effective_youngs, material, run_impact, settings, world};
 use sim_core::dem::timestep::{hertz_contact_time, hertz_max_overlap};
