@@ -344,20 +344,22 @@ impl Grid {
 mod tests {
     use super::*;
 
-    /// The cell list finds exactly the pairs a brute-force search finds.
-    #[test]
-    fn matches_brute_force() {
-        let mut pos = Vec::new();
-        let mut state = 12345u64;
+    /// `n` positions uniform in a cube of edge `side` (m), from a seeded LCG.
+    fn random_positions(n: usize, side: f64, seed: u64) -> Vec<Vec3> {
+        let mut state = seed;
         let mut rnd = || {
             state = state
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
+            (state >> 11) as f64 / (1u64 << 53) as f64 * side
         };
-        for _ in 0..500 {
-            pos.push(Vec3::new(rnd() * 0.05, rnd() * 0.05, rnd() * 0.05));
-        }
+        (0..n).map(|_| Vec3::new(rnd(), rnd(), rnd())).collect()
+    }
+
+    /// The cell list finds exactly the pairs a brute-force search finds.
+    #[test]
+    fn matches_brute_force() {
+        let pos = random_positions(500, 0.05, 12345);
         let radius = vec![0.002; pos.len()];
         let mut list = NeighborList::new(0.0008);
         list.rebuild(&pos, &radius, None);
@@ -416,16 +418,7 @@ mod tests {
     /// Building the rows in parts gives exactly the serial list, histories included.
     #[test]
     fn parallel_build_equals_serial() {
-        let mut state = 99u64;
-        let mut rnd = || {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let pos: Vec<Vec3> = (0..800)
-            .map(|_| Vec3::new(rnd() * 0.04, rnd() * 0.04, rnd() * 0.04))
-            .collect();
+        let pos = random_positions(800, 0.04, 99);
         let radius = vec![0.002; pos.len()];
         let mut serial = NeighborList::new(0.0008);
         serial.rebuild(&pos, &radius, None);
