@@ -64,6 +64,25 @@ enum Command {
         #[arg(long)]
         warmup_steps: Option<u64>,
     },
+    /// The continuum model: counterpressure and holding force of the evacuated hollow sphere
+    /// (paper Eqs. 1, 3 and 8), one `key: value` per line.
+    Continuum {
+        /// Inner radius r_in (the object's radius), m.
+        #[arg(long)]
+        r_in: f64,
+        /// Outer radius r_out > r_in, m.
+        #[arg(long)]
+        r_out: f64,
+        /// Poisson's ratio of the jammed bulk, in (-1, 0.5].
+        #[arg(long)]
+        nu: f64,
+        /// Vacuum: pressure difference across the membrane, Pa.
+        #[arg(long, default_value_t = 90e3)]
+        p_vac: f64,
+        /// Friction coefficient between membrane and object.
+        #[arg(long)]
+        mu: f64,
+    },
     /// Write a benchmark box of any size for jamgrip and LIGGGHTS: the bench scene's lattice
     /// (4.6 mm, seeded jitter up to 0.2 mm per axis, about 12 layers), footprint scaled with N.
     MakeBox {
@@ -93,6 +112,13 @@ fn main() -> ExitCode {
             seed,
             out,
         } => make_box(particles, seed, &out),
+        Command::Continuum {
+            r_in,
+            r_out,
+            nu,
+            p_vac,
+            mu,
+        } => continuum(r_in, r_out, nu, p_vac, mu),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -284,5 +310,32 @@ run 5000\nrun 40000\n",
     println!("particles: {n}");
     println!("half_width_m: {half:.6}");
     println!("directory: {}", out.display());
+    Ok(())
+}
+
+/// Prints the continuum model's figures (see `Command::Continuum`).
+fn continuum(
+    r_in: f64,
+    r_out: f64,
+    nu: f64,
+    p_vac: f64,
+    mu: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    use sim_core::continuum::{counterpressure_as_published, HollowSphere, CRITICAL_FRICTION};
+    if !(p_vac.is_finite() && p_vac >= 0.0) {
+        return Err(format!("p_vac = {p_vac} is out of range: valid range is [0, inf)").into());
+    }
+    if !(mu.is_finite() && mu >= 0.0) {
+        return Err(format!("mu = {mu} is out of range: valid range is [0, inf)").into());
+    }
+    // E does not enter p_c or F_z; any positive value validates the geometry.
+    let shell = HollowSphere::new(r_in, r_out, 1.0, nu)?;
+    println!("counterpressure_pa: {:.6}", shell.counterpressure(p_vac));
+    println!("holding_force_n: {:.6}", shell.holding_force(p_vac, mu));
+    println!("critical_friction: {CRITICAL_FRICTION:.12}");
+    println!(
+        "counterpressure_as_published_pa: {:.6}",
+        counterpressure_as_published(r_out / r_in, nu, p_vac)
+    );
     Ok(())
 }

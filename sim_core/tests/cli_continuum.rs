@@ -1,0 +1,118 @@
+//! `jamgrip continuum` end to end: the printed figures match the library to the printed digits,
+//! and bad input exits non-zero naming the field.
+
+use std::process::Command;
+
+use sim_core::continuum::{counterpressure, holding_force, CRITICAL_FRICTION};
+
+fn jamgrip(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_jamgrip"))
+        .args(args)
+        .output()
+        .expect("run jamgrip");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn value(stdout: &str, key: &str) -> f64 {
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix(&format!("{key}: ")))
+        .unwrap_or_else(|| panic!("no {key} in {stdout}"))
+        .parse()
+        .expect("a number")
+}
+
+#[test]
+fn prints_the_continuum_figures() {
+    let args = [
+        "continuum",
+        "--r-in",
+        "0.01",
+        "--r-out",
+        "0.04",
+        "--nu",
+        "0.3",
+        "--p-vac",
+        "90000",
+        "--mu",
+        "1.16",
+    ];
+    let (ok, out, err) = jamgrip(&args);
+    assert!(ok, "{err}");
+    println!("{out}");
+    let pc = counterpressure(4.0, 0.3, 90e3);
+    assert!((value(&out, "counterpressure_pa") - pc).abs() < 1e-6);
+    assert!((value(&out, "holding_force_n") - holding_force(0.01, pc, 1.16)).abs() < 1e-6);
+    assert!((value(&out, "critical_friction") - CRITICAL_FRICTION).abs() < 1e-12);
+    assert!(value(&out, "holding_force_n") > 0.0, "held above mu_c");
+}
+
+#[test]
+fn rejects_bad_input_naming_the_field() {
+    for (args, field) in [
+        (
+            vec![
+                "continuum",
+                "--r-in",
+                "0.04",
+                "--r-out",
+                "0.01",
+                "--nu",
+                "0.3",
+                "--mu",
+                "1",
+            ],
+            "r_out",
+        ),
+        (
+            vec![
+                "continuum",
+                "--r-in",
+                "0.01",
+                "--r-out",
+                "0.04",
+                "--nu",
+                "0.6",
+                "--mu",
+                "1",
+            ],
+            "poisson_ratio",
+        ),
+        (
+            vec![
+                "continuum",
+                "--r-in",
+                "0.01",
+                "--r-out",
+                "0.04",
+                "--nu",
+                "0.3",
+                "--mu=-1",
+            ],
+            "mu = -1 is out of range",
+        ),
+        (
+            vec![
+                "continuum",
+                "--r-in",
+                "NaN",
+                "--r-out",
+                "0.04",
+                "--nu",
+                "0.3",
+                "--mu",
+                "1",
+            ],
+            "r_in",
+        ),
+    ] {
+        let (ok, _, err) = jamgrip(&args);
+        println!("{err}");
+        assert!(!ok);
+        assert!(err.contains(field), "{err}");
+    }
+}
