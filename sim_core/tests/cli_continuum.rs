@@ -51,65 +51,35 @@ fn prints_the_continuum_figures() {
     assert!(value(&out, "holding_force_n") > 0.0, "held above mu_c");
 }
 
+/// `jamgrip continuum` arguments for the given values (strings, so that bad values pass through).
+fn continuum_args(r_in: &str, r_out: &str, nu: &str, mu: &str) -> Vec<String> {
+    [
+        "continuum",
+        "--r-in",
+        r_in,
+        "--r-out",
+        r_out,
+        "--nu",
+        nu,
+        &format!("--mu={mu}"),
+    ]
+    .iter()
+    .map(|a| a.to_string())
+    .collect()
+}
+
 #[test]
 fn rejects_bad_input_naming_the_field() {
     for (args, field) in [
+        (continuum_args("0.04", "0.01", "0.3", "1"), "r_out"),
+        (continuum_args("0.01", "0.04", "0.6", "1"), "poisson_ratio"),
         (
-            vec![
-                "continuum",
-                "--r-in",
-                "0.04",
-                "--r-out",
-                "0.01",
-                "--nu",
-                "0.3",
-                "--mu",
-                "1",
-            ],
-            "r_out",
-        ),
-        (
-            vec![
-                "continuum",
-                "--r-in",
-                "0.01",
-                "--r-out",
-                "0.04",
-                "--nu",
-                "0.6",
-                "--mu",
-                "1",
-            ],
-            "poisson_ratio",
-        ),
-        (
-            vec![
-                "continuum",
-                "--r-in",
-                "0.01",
-                "--r-out",
-                "0.04",
-                "--nu",
-                "0.3",
-                "--mu=-1",
-            ],
+            continuum_args("0.01", "0.04", "0.3", "-1"),
             "mu = -1 is out of range",
         ),
-        (
-            vec![
-                "continuum",
-                "--r-in",
-                "NaN",
-                "--r-out",
-                "0.04",
-                "--nu",
-                "0.3",
-                "--mu",
-                "1",
-            ],
-            "r_in",
-        ),
+        (continuum_args("NaN", "0.04", "0.3", "1"), "r_in"),
     ] {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
         let (ok, _, err) = jamgrip(&args);
         println!("{err}");
         assert!(!ok);
