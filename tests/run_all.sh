@@ -11,4 +11,15 @@ if ! command -v cargo >/dev/null 2>&1; then
   exit 1
 fi
 
+# The study charts (plotters) need a TrueType font; the counterpressure-map test draws one.
+if ! ls /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf >/dev/null 2>&1 && [ -z "${JAMGRIP_FONT:-}" ]; then
+  if command -v apt-get >/dev/null 2>&1; then
+    SUDO=""; [ "$(id -u)" -ne 0 ] && SUDO="sudo"
+    $SUDO apt-get update -qq && $SUDO apt-get install -y -qq fonts-dejavu-core
+  else
+    echo "no font for the charts: install DejaVu Sans or set JAMGRIP_FONT to a .ttf file" >&2
+    exit 1
+  fi
+fi
+
 cargo test --release --workspace --locked

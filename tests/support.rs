@@ -24,6 +24,11 @@ pub fn material(
     .expect("test material is valid")
 }
 
+/// A contact table of the given materials (ids in order), default contact variant.
+pub fn table(materials: Vec<Material>) -> ContactTable {
+    ContactTable::new(materials, &[], ContactVariant::default())
+}
+
 /// Settings without gravity at time step `dt` (s).
 pub fn settings(dt: f64) -> DemSettings {
     DemSettings {

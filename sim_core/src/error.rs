@@ -36,8 +36,8 @@ pub enum ConfigError {
     /// The requested time step is above the critical step and `force_time_step` is not set.
     #[error(
         "{field} = {value:e} s is above the critical time step {limit:e} s \
-         (min of Rayleigh {rayleigh:e} s and Hertz contact time {hertz:e} s); \
-         set force_time_step to run anyway"
+         (min of Rayleigh {rayleigh:e} s, Hertz contact time {hertz:e} s and membrane springs \
+         {membrane:e} s); set force_time_step to run anyway"
     )]
     TimeStepAboveCritical {
         field: String,
@@ -45,6 +45,7 @@ pub enum ConfigError {
         limit: f64,
         rayleigh: f64,
         hertz: f64,
+        membrane: f64,
     },
     /// A file that could not be read.
     #[error("cannot read {path}: {message}")]
@@ -70,6 +71,25 @@ pub enum SimError {
         particle: usize,
         step: u64,
         quantity: &'static str,
+    },
+    /// A membrane vertex position or velocity became NaN or infinite.
+    #[error("non-finite {quantity} of vertex {vertex} of membrane {membrane} at step {step}")]
+    NonFiniteVertex {
+        membrane: usize,
+        vertex: usize,
+        step: u64,
+        quantity: &'static str,
+    },
+    /// A membrane vertex crossed a triangle of its own membrane, with the policy set to stop.
+    #[error(
+        "membrane {membrane} intersects itself at step {step}: vertex {vertex} crossed triangle \
+         {triangle}"
+    )]
+    SelfIntersection {
+        membrane: usize,
+        vertex: usize,
+        triangle: usize,
+        step: u64,
     },
     /// An overlap beyond the valid range of the contact law, with the policy set to stop.
     #[error(
@@ -114,6 +134,24 @@ pub(crate) fn check_range(
         Err(ConfigError::OutOfRange {
             field: field.to_string(),
             value,
+            valid,
+        })
+    }
+}
+
+/// `index < len`, for addressing a sphere, membrane, vertex or object; `valid` names the range.
+pub(crate) fn check_index(
+    field: &str,
+    index: usize,
+    len: usize,
+    valid: &'static str,
+) -> Result<usize, ConfigError> {
+    if index < len {
+        Ok(index)
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.to_string(),
+            value: index as f64,
             valid,
         })
     }

@@ -131,9 +131,12 @@ impl NeighborList {
 
     /// Counting sort of the spheres into cells of edge at least `min_cell` (m).
     fn bin(&mut self, position: &[Vec3], min_cell: f64) -> Grid {
-        let mut lo = position[0];
-        let mut hi = position[0];
-        for p in position {
+        // Non-finite positions (a diverged state, reported by the world right after) must not
+        // break the grid: they are left out of the bounds and clamp into an edge cell.
+        let mut finite = position.iter().filter(|p| p.iter().all(|c| c.is_finite()));
+        let first = finite.next().copied().unwrap_or_else(Vec3::zeros);
+        let (mut lo, mut hi) = (first, first);
+        for p in finite {
             lo = lo.inf(p);
             hi = hi.sup(p);
         }

@@ -55,14 +55,16 @@ pub struct TimeStepLimits {
     /// Smallest Rayleigh time over the spheres present, s.
     pub rayleigh: f64,
     /// Shortest Hertz contact time over the sphere-sphere and sphere-wall pairs present at the
-    /// characteristic impact speed, s.
+    /// characteristic impact speed, s (with membranes: also sphere-triangle contacts).
     pub hertz_contact: f64,
+    /// Stability limit of the membranes' spring networks, s (infinite without membranes).
+    pub membrane: f64,
 }
 
 impl TimeStepLimits {
-    /// The critical step: the smaller of the two limits, s.
+    /// The critical step: the smallest of the limits, s.
     pub fn critical(&self) -> f64 {
-        self.rayleigh.min(self.hertz_contact)
+        self.rayleigh.min(self.hertz_contact).min(self.membrane)
     }
 
     /// The default step, [`DEFAULT_STEP_FRACTION`] of the critical one, s.
@@ -111,5 +113,6 @@ pub fn time_step_limits(
     TimeStepLimits {
         rayleigh,
         hertz_contact: hertz,
+        membrane: f64::INFINITY,
     }
 }

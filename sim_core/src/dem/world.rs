@@ -1,24 +1,32 @@
 //! The DEM world and its step.
 
+mod boundaries;
+
 use std::ops::Range;
 
+use boundaries::{Boundaries, SphereView};
+
 use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry};
+use super::kinematic::{KinematicSphere, SphereLoad};
 use super::material::{ContactTable, MaterialId};
 use super::neighbors::NeighborList;
 use super::parallel::{in_chunks, split_front};
 use super::particles::Particles;
-use super::timestep::{time_step_limits, SphereClass, TimeStepLimits};
+use super::timestep::{hertz_contact_time, time_step_limits, SphereClass, TimeStepLimits};
 use super::walls::PlaneWall;
 use super::Vec3;
 use crate::error::{check_positive, check_range, ConfigError, SimError};
+use crate::membrane::{Membrane, SelfIntersection};
 
-/// What the world does when an overlap exceeds [`DemSettings::max_overlap_ratio`].
+/// What the world does when an overlap exceeds [`DemSettings::max_overlap_ratio`] or a membrane
+/// crosses itself (the two invalid-regime detections).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum OverlapPolicy {
-    /// Record the first event in [`Diagnostics::invalid_overlap`] and go on (the run is flagged).
+    /// Record the first event in [`Diagnostics::invalid_overlap`] (or
+    /// [`Diagnostics::self_intersection`]) and go on (the run is flagged).
     #[default]
     Flag,
-    /// Stop with [`SimError::InvalidOverlap`].
+    /// Stop with [`SimError::InvalidOverlap`] (or [`SimError::SelfIntersection`]).
     Stop,
 }
 
@@ -81,7 +89,11 @@ pub struct Diagnostics {
     pub contacts: usize,
     /// Sphere-wall contacts in the last force evaluation.
     pub wall_contacts: usize,
-    /// Largest overlap / smaller radius in the last force evaluation.
+    /// Sphere-triangle contacts in the last force evaluation.
+    pub membrane_contacts: usize,
+    /// Contacts of the kinematic spheres (with spheres and triangles) in the last evaluation.
+    pub object_contacts: usize,
+    /// Largest overlap / smaller radius in the last force evaluation (every kind of contact).
     pub max_overlap_ratio: f64,
     /// Largest overlap ratio seen since the world was built.
     pub peak_overlap_ratio: f64,
@@ -89,6 +101,10 @@ pub struct Diagnostics {
     pub invalid_overlap: Option<OverlapEvent>,
     /// Neighbour-list builds so far.
     pub neighbor_builds: u64,
+    /// Builds of the sphere-triangle candidate lists so far.
+    pub membrane_list_builds: u64,
+    /// The first membrane self-intersection, if any.
+    pub self_intersection: Option<SelfIntersection>,
 }
 
 /// Per-chunk output of the contact kernel.
@@ -134,6 +150,10 @@ pub struct DemWorld {
     failed: Option<SimError>,
     /// Set when the integrator wrote a non-finite component this step.
     state_bad: bool,
+    /// The first non-finite membrane vertex written: (membrane, vertex, quantity).
+    vertex_bad: Option<(usize, usize, &'static str)>,
+    /// Membranes and kinematic spheres.
+    boundaries: Boundaries,
 }
 
 /// Most plane walls a world may have (their contact flags are one bit each in a `u32`).
@@ -148,6 +168,36 @@ impl DemWorld {
         table: ContactTable,
         settings: DemSettings,
     ) -> Result<Self, ConfigError> {
+        Self::with_boundaries(particles, walls, Vec::new(), Vec::new(), table, settings)
+    }
+
+    /// Builds a world with membranes (their triangles are wall elements for the spheres and the
+    /// kinematic spheres) and kinematic spheres (moved by their velocity, their contact load
+    /// measured). The critical step includes the spring networks and the triangle contacts.
+    pub fn with_boundaries(
+        particles: Particles,
+        walls: Vec<PlaneWall>,
+        membranes: Vec<Membrane>,
+        objects: Vec<KinematicSphere>,
+        table: ContactTable,
+        settings: DemSettings,
+    ) -> Result<Self, ConfigError> {
+        for (k, m) in membranes.iter().enumerate() {
+            check_material(&format!("membranes[{k}].material"), m.material(), &table)?;
+        }
+        for (k, o) in objects.iter().enumerate() {
+            crate::error::check_finite3(&format!("objects[{k}].center"), o.center.into())?;
+            crate::error::check_finite3(&format!("objects[{k}].velocity"), o.velocity.into())?;
+            check_positive(&format!("objects[{k}].radius"), o.radius)?;
+            check_material(&format!("objects[{k}].material"), o.material, &table)?;
+        }
+        if !(membranes.is_empty() && objects.is_empty()) && settings.spatial_sort_every != 0 {
+            return Err(ConfigError::OutOfRange {
+                field: "spatial_sort_every".into(),
+                value: settings.spatial_sort_every as f64,
+                valid: "0 in scenes with membranes or kinematic spheres",
+            });
+        }
         check_positive("skin", settings.skin)?;
         check_positive("max_overlap_ratio", settings.max_overlap_ratio)?;
         check_positive("impact_velocity", settings.impact_velocity)?;
@@ -170,7 +220,14 @@ impl DemWorld {
             false,
             "[0, 32] plane walls",
         )?;
-        let limits = limits_for(&particles, &walls, &table, settings.impact_velocity);
+        let limits = limits_for(
+            &particles,
+            &walls,
+            &membranes,
+            &objects,
+            &table,
+            settings.impact_velocity,
+        );
         let dt = match settings.time_step {
             Some(dt) => check_positive("time_step", dt)?,
             None => limits.default_step(),
@@ -182,6 +239,7 @@ impl DemWorld {
                 limit: limits.critical(),
                 rayleigh: limits.rayleigh,
                 hertz: limits.hertz_contact,
+                membrane: limits.membrane,
             });
         }
         let pool = if settings.threads > 1 {
@@ -216,6 +274,8 @@ impl DemWorld {
             diagnostics: Diagnostics::default(),
             failed: None,
             state_bad: false,
+            vertex_bad: None,
+            boundaries: Boundaries::new(membranes, objects, n),
             wall_touching: vec![0; n],
             wall_near: vec![0; n],
             settings,
@@ -264,6 +324,11 @@ impl DemWorld {
     /// One step: the phases of velocity Verlet in leapfrog order.
     fn advance(&mut self) -> Result<(), SimError> {
         self.kick_and_drift(); // v(t + dt/2), x(t + dt)
+        if self.state_bad || self.vertex_bad.is_some() {
+            self.step += 1;
+            self.time += self.dt;
+            return self.check_state();
+        }
         self.update_neighbor_list(false);
         self.compute_contact_forces(); // F(t + dt), torques
         self.step += 1;
@@ -280,6 +345,10 @@ impl DemWorld {
         let (max_v2, bad) = self.integrate(kick, dt);
         self.state_bad = bad;
         self.displacement_bound += max_v2.sqrt() * dt;
+        if !self.boundaries.is_empty() {
+            self.boundaries.add_particle_motion(max_v2.sqrt() * dt);
+            self.vertex_bad = self.boundaries.integrate(kick, dt);
+        }
     }
 
     /// The closing half kick that brings the velocities to the full step.
@@ -287,6 +356,11 @@ impl DemWorld {
         if !self.synchronized {
             let (_, bad) = self.integrate(0.5 * self.dt, 0.0);
             self.state_bad |= bad;
+            if !self.boundaries.is_empty() {
+                self.vertex_bad = self
+                    .vertex_bad
+                    .or(self.boundaries.integrate(0.5 * self.dt, 0.0));
+            }
             self.synchronized = true;
         }
     }
@@ -345,6 +419,12 @@ impl DemWorld {
     /// Rebuilds the neighbour list when needed and re-balances the thread chunks.
     /// The list is rebuilt when the displacement bound exceeds half the skin (or `force`).
     fn update_neighbor_list(&mut self, force: bool) {
+        {
+            let p = &self.particles;
+            self.boundaries
+                .update_lists(&p.position, &p.radius, self.neighbors.skin, force);
+            self.diagnostics.membrane_list_builds = self.boundaries.builds;
+        }
         if !force && self.displacement_bound <= 0.5 * self.neighbors.skin {
             return;
         }
@@ -465,9 +545,44 @@ impl DemWorld {
                     },
                 })
         };
+        let mut stats = stats;
+        let (mut membrane_contacts, mut object_contacts) = (0, 0);
+        if !self.boundaries.is_empty() {
+            let view = SphereView {
+                position: &p.position,
+                velocity: &p.velocity,
+                angular_velocity: &p.angular_velocity,
+                radius: &p.radius,
+                inv_mass: &p.inv_mass,
+                material: &p.material,
+            };
+            let b = self.boundaries.compute_forces(
+                &view,
+                &mut p.force,
+                &mut p.torque,
+                &self.table,
+                self.dt,
+                self.step + 1,
+            );
+            membrane_contacts = b.membrane_contacts;
+            object_contacts = b.object_contacts;
+            if b.max_ratio > stats.max_ratio {
+                stats.max_ratio = b.max_ratio;
+                stats.max_ratio_particle = b.max_ratio_particle;
+            }
+        }
         let d = &mut self.diagnostics;
         d.contacts = stats.contacts;
         d.wall_contacts = stats.wall_contacts;
+        d.membrane_contacts = membrane_contacts;
+        d.object_contacts = object_contacts;
+        if d.self_intersection.is_none() {
+            d.self_intersection = self
+                .boundaries
+                .membranes
+                .iter()
+                .find_map(|m| m.self_intersection());
+        }
         d.max_overlap_ratio = stats.max_ratio;
         d.peak_overlap_ratio = d.peak_overlap_ratio.max(stats.max_ratio);
         if stats.max_ratio > self.settings.max_overlap_ratio && d.invalid_overlap.is_none() {
@@ -501,6 +616,25 @@ impl DemWorld {
                 }
             }
         }
+        if let Some((membrane, vertex, quantity)) = self.vertex_bad {
+            return Err(SimError::NonFiniteVertex {
+                membrane,
+                vertex,
+                step: self.step,
+                quantity,
+            });
+        }
+        if let (OverlapPolicy::Stop, Some(ev)) = (
+            self.settings.overlap_policy,
+            self.diagnostics.self_intersection,
+        ) {
+            return Err(SimError::SelfIntersection {
+                membrane: ev.membrane,
+                vertex: ev.vertex,
+                triangle: ev.triangle,
+                step: ev.step,
+            });
+        }
         if let (OverlapPolicy::Stop, Some(ev)) = (
             self.settings.overlap_policy,
             self.diagnostics.invalid_overlap,
@@ -527,13 +661,12 @@ impl DemWorld {
 
     /// Sets the velocity (m/s) and angular velocity (rad/s) of sphere `i`.
     pub fn set_velocity(&mut self, i: usize, v: Vec3, w: Vec3) -> Result<(), ConfigError> {
-        if i >= self.particles.len() {
-            return Err(ConfigError::OutOfRange {
-                field: "particle".into(),
-                value: i as f64,
-                valid: "[0, number of particles)",
-            });
-        }
+        crate::error::check_index(
+            "particle",
+            i,
+            self.particles.len(),
+            "[0, number of particles)",
+        )?;
         crate::error::check_finite3("velocity", v.into())?;
         crate::error::check_finite3("angular_velocity", w.into())?;
         self.particles.velocity[i] = v;
@@ -557,10 +690,83 @@ impl DemWorld {
                 limit: self.limits.critical(),
                 rayleigh: self.limits.rayleigh,
                 hertz: self.limits.hertz_contact,
+                membrane: self.limits.membrane,
             });
         }
         self.dt = dt;
         Ok(())
+    }
+
+    /// The membranes (read only; set the pressure with [`DemWorld::set_pressure_difference`]).
+    pub fn membranes(&self) -> &[Membrane] {
+        &self.boundaries.membranes
+    }
+
+    /// The kinematic spheres.
+    pub fn objects(&self) -> &[KinematicSphere] {
+        &self.boundaries.objects
+    }
+
+    /// The contact load on each kinematic sphere in the last force evaluation.
+    pub fn object_loads(&self) -> &[SphereLoad] {
+        &self.boundaries.loads
+    }
+
+    /// Sets the pressure difference across membrane `k` (Pa, finite; negative is overpressure on
+    /// the evacuated side). It acts from the next force evaluation on.
+    pub fn set_pressure_difference(&mut self, k: usize, dp: f64) -> Result<(), ConfigError> {
+        crate::error::check_index(
+            "membrane",
+            k,
+            self.boundaries.membranes.len(),
+            "[0, number of membranes)",
+        )?;
+        let dp = check_range(
+            "pressure_difference",
+            dp,
+            f64::NEG_INFINITY,
+            true,
+            f64::INFINITY,
+            true,
+            "finite",
+        )?;
+        self.boundaries.membranes[k].pressure_difference = dp;
+        Ok(())
+    }
+
+    /// Sets the prescribed velocity of kinematic sphere `k` (m/s, finite).
+    pub fn set_object_velocity(&mut self, k: usize, v: Vec3) -> Result<(), ConfigError> {
+        crate::error::check_index(
+            "object",
+            k,
+            self.boundaries.objects.len(),
+            "[0, number of kinematic spheres)",
+        )?;
+        crate::error::check_finite3("object_velocity", v.into())?;
+        self.boundaries.objects[k].velocity = v;
+        Ok(())
+    }
+
+    /// Sets the velocity of vertex `v` of membrane `k` (m/s, finite).
+    pub fn set_vertex_velocity(
+        &mut self,
+        k: usize,
+        v: usize,
+        velocity: Vec3,
+    ) -> Result<(), ConfigError> {
+        let n = self.boundaries.membranes.len();
+        crate::error::check_index("membrane", k, n, "[0, number of membranes)")?;
+        let m = &mut self.boundaries.membranes[k];
+        crate::error::check_index("vertex", v, m.velocity.len(), "[0, number of vertices)")?;
+        crate::error::check_finite3("vertex_velocity", velocity.into())?;
+        m.velocity[v] = velocity;
+        Ok(())
+    }
+
+    /// Kinetic energy of the spheres (translation and rotation) and the membrane vertices, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        p.translational_energy() + p.rotational_energy() + self.boundaries.kinetic_energy()
     }
 
     /// The critical-step limits of this world.
@@ -656,12 +862,27 @@ impl DemWorld {
                 .iter()
                 .map(|o| o.capacity() * std::mem::size_of::<(u32, Vec3, Vec3)>())
                 .sum::<usize>()
+            + self.boundaries.heap_bytes()
+    }
+}
+
+fn check_material(field: &str, id: MaterialId, table: &ContactTable) -> Result<(), ConfigError> {
+    if (id as usize) < table.len() {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            field: field.into(),
+            value: id as f64,
+            valid: "an index of the contact table's materials",
+        })
     }
 }
 
 fn limits_for(
     particles: &Particles,
     walls: &[PlaneWall],
+    membranes: &[Membrane],
+    objects: &[KinematicSphere],
     table: &ContactTable,
     v: f64,
 ) -> TimeStepLimits {
@@ -682,16 +903,48 @@ fn limits_for(
             }),
         }
     }
-    let mut wall_materials: Vec<MaterialId> = walls.iter().map(|w| w.material).collect();
+    let mut wall_materials: Vec<MaterialId> = walls
+        .iter()
+        .map(|w| w.material)
+        .chain(objects.iter().map(|o| o.material))
+        .collect();
     wall_materials.sort_unstable();
     wall_materials.dedup();
-    if classes.is_empty() {
-        return TimeStepLimits {
+    let mut limits = if classes.is_empty() {
+        TimeStepLimits {
             rayleigh: f64::INFINITY,
             hertz_contact: f64::INFINITY,
-        };
+            membrane: f64::INFINITY,
+        }
+    } else {
+        time_step_limits(table, &classes, &wall_materials, v)
+    };
+    // A triangle hit at a corner moves that vertex alone: the lightest vertex bounds the contact
+    // time of spheres and kinematic spheres against the membrane.
+    for m in membranes {
+        limits.membrane = limits.membrane.min(m.critical_time_step());
+        let m_v = m.min_vertex_mass();
+        for c in &classes {
+            let pair = table.get(c.material, m.material());
+            let m_star = c.mass * m_v / (c.mass + m_v);
+            limits.hertz_contact = limits.hertz_contact.min(hertz_contact_time(
+                m_star,
+                c.radius,
+                pair.effective_youngs,
+                v,
+            ));
+        }
+        for o in objects {
+            let pair = table.get(o.material, m.material());
+            limits.hertz_contact = limits.hertz_contact.min(hertz_contact_time(
+                m_v,
+                o.radius,
+                pair.effective_youngs,
+                v,
+            ));
+        }
     }
-    time_step_limits(table, &classes, &wall_materials, v)
+    limits
 }
 
 /// Work of a touching pair relative to a listed pair that does not touch (measured: the

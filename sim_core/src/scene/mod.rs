@@ -6,6 +6,8 @@
 //! `gripper_sim` node with `--params-file` and to `jamgrip` with `--scene`.
 
 pub mod box_scene;
+pub mod hollow_sphere;
+pub mod packing;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -13,6 +15,8 @@ use std::path::Path;
 use crate::error::ConfigError;
 
 pub use box_scene::{BoxScene, BoxSceneSpec};
+pub use hollow_sphere::{HollowSphereResult, HollowSphereSpec};
+pub use packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
 
 /// Reads a ROS 2 parameter file and returns the `ros__parameters` mapping of the first node
 /// that has the key `block`, as a YAML value.

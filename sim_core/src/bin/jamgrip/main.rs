@@ -83,6 +83,42 @@ enum Command {
         #[arg(long)]
         mu: f64,
     },
+    /// The hollow-sphere scene (paper Fig. 9): pressure on the rigid inner sphere at rest, for
+    /// one granulate modulus or, with --sweep, for log-spaced moduli from 1e6 to 1e10 Pa
+    /// (CSV and PNG with a hyperbolic fit in --out).
+    HollowSphere {
+        /// Scene parameter file (a `hollow_sphere` block).
+        #[arg(long, default_value = "params/hollow_sphere.yaml")]
+        scene: std::path::PathBuf,
+        /// Granulate Young's modulus for a single run, Pa (default: the scene's).
+        #[arg(long)]
+        youngs: Option<f64>,
+        /// Sweep E from 1e6 to 1e10 Pa.
+        #[arg(long)]
+        sweep: bool,
+        /// Points of the sweep (log spaced, at least 9).
+        #[arg(long, default_value_t = 9)]
+        points: usize,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output directory of the sweep.
+        #[arg(long, default_value = "results/hollow-sphere")]
+        out: std::path::PathBuf,
+        /// Override the scene's initial gap between inner membrane and rigid sphere, m.
+        #[arg(long)]
+        inner_gap: Option<f64>,
+    },
+    /// The sign map of the counterpressure (paper Fig. 6): p_c / p_vac over r_out / r_in and
+    /// nu, with the sign lines r_out / r_in = 2^(1/3) (printed Eq. 3) and nu = 1/2 (CSV and PNG).
+    CounterpressureMap {
+        /// Output directory.
+        #[arg(long, default_value = "results/counterpressure-map")]
+        out: std::path::PathBuf,
+        /// Grid points per axis.
+        #[arg(long, default_value_t = 121)]
+        resolution: usize,
+    },
     /// Write a benchmark box of any size for jamgrip and LIGGGHTS: the bench scene's lattice
     /// (4.6 mm, seeded jitter up to 0.2 mm per axis, about 12 layers), footprint scaled with N.
     MakeBox {
@@ -97,6 +133,8 @@ enum Command {
         out: PathBuf,
     },
 }
+
+mod studies;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -119,6 +157,18 @@ fn main() -> ExitCode {
             p_vac,
             mu,
         } => continuum(r_in, r_out, nu, p_vac, mu),
+        Command::HollowSphere {
+            scene,
+            youngs,
+            sweep,
+            points,
+            threads,
+            out,
+            inner_gap,
+        } => studies::hollow_sphere(&scene, youngs, sweep, points, threads, &out, inner_gap),
+        Command::CounterpressureMap { out, resolution } => {
+            studies::counterpressure_map(&out, resolution)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,593 @@
+//! Membranes and kinematic spheres inside the DEM world: the paper's five steps per time step.
+//!
+//! 1. The wall elements (triangles) take their corners and velocities from the vertices (they
+//!    are read from the vertex arrays directly, so there is nothing to copy).
+//! 2. Contacts of the triangles with spheres and kinematic spheres are found and evaluated with
+//!    the Hertz-Mindlin law of the DEM core (a triangle is a flat body: `R* = r` of the sphere;
+//!    its mass at the contact point is `1 / sum_k w_k^2 / m_k`, the point-impulse mass of three
+//!    vertices joined by the barycentric weights `w_k`). The pressure loads are added here too.
+//! 3. The force on a triangle goes to its vertices by the barycentric weights of the contact
+//!    point ([`crate::membrane::triangle::spread`]), conserving force and torque.
+//! 4. Spring and bending forces are added to the vertices.
+//! 5. The vertices are integrated with the spheres (same velocity-Verlet step).
+//!
+//! A sphere near an edge or corner of the mesh is closest to the same point of several
+//! triangles, or to the interior of one and the shared edge of the next; such an edge or corner
+//! contact counts once, and not at all when a triangle that contains the point is nearer (see
+//! `select_contacts`). Face contacts with several triangles (a sphere in a fold) all count.
+//!
+//! Candidate sphere-triangle pairs (within `r + skin`) and vertex-triangle pairs for the
+//! self-intersection tracking (within `skin`) come from a hash grid of the triangles, rebuilt
+//! when the spheres and vertices together may have moved a skin.
+
+use std::collections::HashMap;
+
+use super::super::hertz_mindlin::{hertz_mindlin, ContactGeometry};
+use super::super::kinematic::{KinematicSphere, SphereLoad};
+use super::super::material::{ContactTable, MaterialId};
+use super::super::Vec3;
+use crate::membrane::triangle::{closest_point, spread, ClosestPoint, Feature};
+use crate::membrane::{side_if_above, Membrane, TrackedPair};
+
+/// A candidate sphere-triangle pair with its contact history.
+#[derive(Debug, Clone, Copy)]
+struct TrianglePair {
+    particle: u32,
+    membrane: u16,
+    triangle: u32,
+    touching: bool,
+    history: Vec3,
+}
+
+impl TrianglePair {
+    fn key(&self) -> (u32, u16, u32) {
+        (self.particle, self.membrane, self.triangle)
+    }
+}
+
+/// One evaluated candidate of a contact group (one body against one membrane).
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    /// Index of the pair (or triangle) the candidate came from.
+    slot: usize,
+    triangle: u32,
+    cp: ClosestPoint,
+    distance: f64,
+    active: bool,
+}
+
+/// What the boundary contacts measured in the last force evaluation.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct BoundaryStats {
+    pub membrane_contacts: usize,
+    pub object_contacts: usize,
+    pub max_ratio: f64,
+    pub max_ratio_particle: usize,
+}
+
+/// Sphere state the boundary contacts read.
+pub(super) struct SphereView<'a> {
+    pub position: &'a [Vec3],
+    pub velocity: &'a [Vec3],
+    pub angular_velocity: &'a [Vec3],
+    pub radius: &'a [f64],
+    pub inv_mass: &'a [f64],
+    pub material: &'a [MaterialId],
+}
+
+/// Membranes and kinematic spheres with their contact state.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Boundaries {
+    pub membranes: Vec<Membrane>,
+    pub objects: Vec<KinematicSphere>,
+    pub loads: Vec<SphereLoad>,
+    pairs: Vec<TrianglePair>,
+    /// Sphere-object histories and flags, `[i * objects + o]`.
+    object_history: Vec<Vec3>,
+    object_touching: Vec<bool>,
+    /// Object-triangle histories and flags, `[o][triangle_offset[m] + t]`.
+    object_triangle_history: Vec<Vec<Vec3>>,
+    object_triangle_touching: Vec<Vec<bool>>,
+    triangle_offset: Vec<usize>,
+    /// Upper bounds of the distance spheres / vertices moved since the last list build, m.
+    particle_bound: f64,
+    vertex_bound: f64,
+    pub builds: u64,
+    scratch: Vec<Candidate>,
+    slot_of: Vec<u32>,
+}
+
+impl Boundaries {
+    pub fn new(
+        membranes: Vec<Membrane>,
+        objects: Vec<KinematicSphere>,
+        n_particles: usize,
+    ) -> Self {
+        let mut triangle_offset = Vec::with_capacity(membranes.len() + 1);
+        let mut total = 0;
+        for m in &membranes {
+            triangle_offset.push(total);
+            total += m.triangles.len();
+        }
+        triangle_offset.push(total);
+        let n_obj = objects.len();
+        Boundaries {
+            loads: vec![SphereLoad::default(); n_obj],
+            object_history: vec![Vec3::zeros(); n_particles * n_obj],
+            object_touching: vec![false; n_particles * n_obj],
+            object_triangle_history: vec![vec![Vec3::zeros(); total]; n_obj],
+            object_triangle_touching: vec![vec![false; total]; n_obj],
+            triangle_offset,
+            membranes,
+            objects,
+            ..Default::default()
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.membranes.is_empty() && self.objects.is_empty()
+    }
+
+    /// Step 5 for the vertices (`v += F/m kick`, `x += v drift`) and the kinematic motion of
+    /// the objects. Returns the first non-finite vertex as `(membrane, vertex, quantity)`.
+    pub fn integrate(&mut self, kick: f64, drift: f64) -> Option<(usize, usize, &'static str)> {
+        let mut bad = None;
+        let mut max_v2 = 0.0f64;
+        for (k, m) in self.membranes.iter_mut().enumerate() {
+            for i in 0..m.position.len() {
+                let v = m.velocity[i] + m.force[i] * (m.inv_mass[i] * kick);
+                let x = m.position[i] + v * drift;
+                m.velocity[i] = v;
+                m.position[i] = x;
+                max_v2 = max_v2.max(v.norm_squared());
+                if bad.is_none() {
+                    if !v.iter().all(|c| c.is_finite()) {
+                        bad = Some((k, i, "velocity"));
+                    } else if !x.iter().all(|c| c.is_finite()) {
+                        bad = Some((k, i, "position"));
+                    }
+                }
+            }
+        }
+        self.vertex_bound += max_v2.sqrt() * drift;
+        for o in &mut self.objects {
+            o.center += o.velocity * drift;
+        }
+        bad
+    }
+
+    /// Records that the spheres moved at most `d` (m) this step.
+    pub fn add_particle_motion(&mut self, d: f64) {
+        self.particle_bound += d;
+    }
+
+    /// Rebuilds the candidate lists if spheres and vertices may have moved a skin (or `force`).
+    pub fn update_lists(&mut self, position: &[Vec3], radius: &[f64], skin: f64, force: bool) {
+        if self.membranes.is_empty() {
+            return;
+        }
+        if !force && self.particle_bound + 2.0 * self.vertex_bound <= skin {
+            return;
+        }
+        self.rebuild(position, radius, skin);
+        self.particle_bound = 0.0;
+        self.vertex_bound = 0.0;
+        self.builds += 1;
+    }
+
+    fn rebuild(&mut self, position: &[Vec3], radius: &[f64], skin: f64) {
+        let r_max = radius.iter().copied().fold(0.0, f64::max);
+        let margin = r_max + skin;
+        let mut longest = 0.0f64;
+        for m in &self.membranes {
+            for s in &m.springs {
+                let [a, b] = s.vertices.map(|v| m.position[v as usize]);
+                longest = longest.max((b - a).norm());
+            }
+        }
+        let cell = longest.max(margin).max(1e-9);
+        let key = |x: &Vec3| -> [i64; 3] {
+            [
+                (x.x / cell).floor() as i64,
+                (x.y / cell).floor() as i64,
+                (x.z / cell).floor() as i64,
+            ]
+        };
+        // Each triangle goes into every cell its box, grown by the margin, touches; a point then
+        // only looks at its own cell.
+        let mut grid: HashMap<[i64; 3], Vec<(u16, u32)>> = HashMap::new();
+        for (mi, m) in self.membranes.iter().enumerate() {
+            for t in 0..m.triangles.len() {
+                let [a, b, c] = m.corners(t);
+                let lo = a.inf(&b).inf(&c).add_scalar(-margin);
+                let hi = a.sup(&b).sup(&c).add_scalar(margin);
+                let (kl, kh) = (key(&lo), key(&hi));
+                for x in kl[0]..=kh[0] {
+                    for y in kl[1]..=kh[1] {
+                        for z in kl[2]..=kh[2] {
+                            grid.entry([x, y, z])
+                                .or_default()
+                                .push((mi as u16, t as u32));
+                        }
+                    }
+                }
+            }
+        }
+        let mut pairs = Vec::with_capacity(self.pairs.len().max(16));
+        for (i, x) in position.iter().enumerate() {
+            let Some(list) = grid.get(&key(x)) else {
+                continue;
+            };
+            for &(mi, t) in list {
+                let [a, b, c] = self.membranes[mi as usize].corners(t as usize);
+                let d = (closest_point(x, &a, &b, &c).point - x).norm();
+                if d < radius[i] + skin {
+                    pairs.push(TrianglePair {
+                        particle: i as u32,
+                        membrane: mi,
+                        triangle: t,
+                        touching: false,
+                        history: Vec3::zeros(),
+                    });
+                }
+            }
+        }
+        // Cells list triangles in increasing (membrane, triangle) order, so `pairs` is sorted
+        // like the old list; carry the histories over by a merge.
+        let mut k = 0;
+        for p in pairs.iter_mut() {
+            while k < self.pairs.len() && self.pairs[k].key() < p.key() {
+                k += 1;
+            }
+            if k < self.pairs.len() && self.pairs[k].key() == p.key() {
+                p.touching = self.pairs[k].touching;
+                p.history = self.pairs[k].history;
+            }
+        }
+        self.pairs = pairs;
+
+        // Vertex-triangle pairs for the self-intersection tracking.
+        for (mi, m) in self.membranes.iter_mut().enumerate() {
+            let mut tracked = Vec::new();
+            for (v, x) in m.position.iter().enumerate() {
+                let Some(list) = grid.get(&key(x)) else {
+                    continue;
+                };
+                for &(mj, t) in list {
+                    if mj as usize != mi || m.vertex_triangles[v].contains(&t) {
+                        continue;
+                    }
+                    let [a, b, c] = m.triangles[t as usize].map(|q| m.position[q as usize]);
+                    if (closest_point(x, &a, &b, &c).point - x).norm() < skin {
+                        let old = m
+                            .tracked
+                            .iter()
+                            .find(|p| p.vertex == v as u32 && p.triangle == t)
+                            .map_or(0, |p| p.side);
+                        let side = side_if_above(x, &a, &b, &c).unwrap_or(old);
+                        tracked.push(TrackedPair {
+                            vertex: v as u32,
+                            triangle: t,
+                            side,
+                        });
+                    }
+                }
+            }
+            m.tracked = tracked;
+        }
+    }
+
+    /// Steps 1-4: zeroes the vertex forces and object loads, evaluates every sphere-triangle,
+    /// sphere-object and object-triangle contact (adding the sphere forces to `force`/`torque`),
+    /// then the springs, hinges and pressure loads, and tracks self-intersection.
+    pub fn compute_forces(
+        &mut self,
+        s: &SphereView,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+        table: &ContactTable,
+        dt: f64,
+        step: u64,
+    ) -> BoundaryStats {
+        let mut stats = BoundaryStats::default();
+        for m in &mut self.membranes {
+            m.force.fill(Vec3::zeros());
+        }
+        self.loads.fill(SphereLoad::default());
+        self.sphere_triangle_contacts(s, force, torque, table, dt, &mut stats);
+        self.sphere_object_contacts(s, force, torque, table, dt, &mut stats);
+        self.object_triangle_contacts(table, dt, &mut stats);
+        for m in &mut self.membranes {
+            m.add_internal_forces();
+        }
+        for (k, m) in self.membranes.iter_mut().enumerate() {
+            m.track_self_intersection(step, k);
+        }
+        stats
+    }
+
+    fn sphere_triangle_contacts(
+        &mut self,
+        s: &SphereView,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+        table: &ContactTable,
+        dt: f64,
+        stats: &mut BoundaryStats,
+    ) {
+        let mut start = 0;
+        let mut cands = std::mem::take(&mut self.scratch);
+        let mut slot_of = std::mem::take(&mut self.slot_of);
+        while start < self.pairs.len() {
+            let (pi, mi) = (self.pairs[start].particle, self.pairs[start].membrane);
+            let mut end = start;
+            while end < self.pairs.len()
+                && self.pairs[end].particle == pi
+                && self.pairs[end].membrane == mi
+            {
+                end += 1;
+            }
+            let i = pi as usize;
+            let m = &mut self.membranes[mi as usize];
+            let (xi, ri) = (s.position[i], s.radius[i]);
+            cands.clear();
+            for (slot, p) in self.pairs[start..end].iter().enumerate() {
+                let [a, b, c] = m.corners(p.triangle as usize);
+                let cp = closest_point(&xi, &a, &b, &c);
+                let distance = (cp.point - xi).norm();
+                cands.push(Candidate {
+                    slot: start + slot,
+                    triangle: p.triangle,
+                    cp,
+                    distance,
+                    active: distance < ri,
+                });
+            }
+            for cand in cands.iter().filter(|c| c.active) {
+                let ratio = (ri - cand.distance) / ri;
+                if ratio > stats.max_ratio {
+                    stats.max_ratio = ratio;
+                    stats.max_ratio_particle = i;
+                }
+            }
+            select_contacts(&mut cands, m, &mut slot_of);
+            let c = *table.get(s.material[i], m.material);
+            for cand in cands.iter() {
+                let pair = &mut self.pairs[cand.slot];
+                if !cand.active {
+                    pair.touching = false;
+                    continue;
+                }
+                if !pair.touching {
+                    pair.history = Vec3::zeros();
+                    pair.touching = true;
+                }
+                let tri = m.triangles[cand.triangle as usize];
+                let w = cand.cp.weights;
+                let n = (cand.cp.point - xi) / cand.distance;
+                let v_tri: Vec3 = (0..3).map(|k| m.velocity[tri[k] as usize] * w[k]).sum();
+                let inv_m_tri: f64 = (0..3)
+                    .map(|k| w[k] * w[k] * m.inv_mass[tri[k] as usize])
+                    .sum();
+                let rel = v_tri - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
+                let overlap = ri - cand.distance;
+                let geom = ContactGeometry {
+                    overlap,
+                    normal: n,
+                    reduced_radius: ri,
+                    reduced_mass: 1.0 / (s.inv_mass[i] + inv_m_tri),
+                    relative_velocity: rel,
+                };
+                let cf = hertz_mindlin(&c, &geom, &mut pair.history, dt);
+                force[i] += cf.force_on_i;
+                torque[i] += n.cross(&cf.tangential_on_i) * ri;
+                spread(&-cf.force_on_i, &w, tri, &mut m.force);
+                stats.membrane_contacts += 1;
+            }
+            start = end;
+        }
+        self.scratch = cands;
+        self.slot_of = slot_of;
+    }
+
+    fn sphere_object_contacts(
+        &mut self,
+        s: &SphereView,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+        table: &ContactTable,
+        dt: f64,
+        stats: &mut BoundaryStats,
+    ) {
+        let n_obj = self.objects.len();
+        for (o, obj) in self.objects.iter().enumerate() {
+            let load = &mut self.loads[o];
+            for i in 0..s.position.len() {
+                let d = obj.center - s.position[i];
+                let (ri, big_r) = (s.radius[i], obj.radius);
+                let rs = ri + big_r;
+                let slot = i * n_obj + o;
+                let dist2 = d.norm_squared();
+                if dist2 >= rs * rs {
+                    self.object_touching[slot] = false;
+                    continue;
+                }
+                if !self.object_touching[slot] {
+                    self.object_history[slot] = Vec3::zeros();
+                    self.object_touching[slot] = true;
+                }
+                let dist = dist2.sqrt();
+                let n = d / dist;
+                let overlap = rs - dist;
+                let rel = obj.velocity - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
+                let geom = ContactGeometry {
+                    overlap,
+                    normal: n,
+                    reduced_radius: ri * big_r / rs,
+                    reduced_mass: 1.0 / s.inv_mass[i],
+                    relative_velocity: rel,
+                };
+                let c = table.get(s.material[i], obj.material);
+                let cf = hertz_mindlin(c, &geom, &mut self.object_history[slot], dt);
+                force[i] += cf.force_on_i;
+                torque[i] += n.cross(&cf.tangential_on_i) * ri;
+                load.force -= cf.force_on_i;
+                load.torque += n.cross(&cf.tangential_on_i) * big_r;
+                load.normal_force_sum += cf.normal_force.max(0.0);
+                load.contacts += 1;
+                stats.object_contacts += 1;
+                let ratio = overlap / ri.min(big_r);
+                if ratio > stats.max_ratio {
+                    stats.max_ratio = ratio;
+                    stats.max_ratio_particle = i;
+                }
+            }
+        }
+    }
+
+    fn object_triangle_contacts(
+        &mut self,
+        table: &ContactTable,
+        dt: f64,
+        stats: &mut BoundaryStats,
+    ) {
+        let mut cands = std::mem::take(&mut self.scratch);
+        let mut slot_of = std::mem::take(&mut self.slot_of);
+        for (o, obj) in self.objects.iter().enumerate() {
+            let load = &mut self.loads[o];
+            for (mi, m) in self.membranes.iter_mut().enumerate() {
+                let base = self.triangle_offset[mi];
+                let history = &mut self.object_triangle_history[o][base..];
+                let touching = &mut self.object_triangle_touching[o][base..];
+                cands.clear();
+                for t in 0..m.triangles.len() {
+                    let [a, b, c] = m.corners(t);
+                    // Cheap rejection: a triangle wholly farther than the radius.
+                    let reach = obj.radius + (b - a).norm().max((c - a).norm());
+                    if (a - obj.center).norm_squared() > reach * reach {
+                        touching[t] = false;
+                        continue;
+                    }
+                    let cp = closest_point(&obj.center, &a, &b, &c);
+                    let distance = (cp.point - obj.center).norm();
+                    cands.push(Candidate {
+                        slot: t,
+                        triangle: t as u32,
+                        cp,
+                        distance,
+                        active: distance < obj.radius,
+                    });
+                }
+                for cand in cands.iter().filter(|c| c.active) {
+                    stats.max_ratio = stats.max_ratio.max(1.0 - cand.distance / obj.radius);
+                }
+                select_contacts(&mut cands, m, &mut slot_of);
+                let c = *table.get(obj.material, m.material);
+                for cand in cands.iter() {
+                    let t = cand.slot;
+                    if !cand.active {
+                        touching[t] = false;
+                        continue;
+                    }
+                    if !touching[t] {
+                        history[t] = Vec3::zeros();
+                        touching[t] = true;
+                    }
+                    let tri = m.triangles[t];
+                    let w = cand.cp.weights;
+                    // Normal from the object (body i) to the triangle (body j).
+                    let n = (cand.cp.point - obj.center) / cand.distance;
+                    let v_tri: Vec3 = (0..3).map(|k| m.velocity[tri[k] as usize] * w[k]).sum();
+                    let inv_m_tri: f64 = (0..3)
+                        .map(|k| w[k] * w[k] * m.inv_mass[tri[k] as usize])
+                        .sum();
+                    let overlap = obj.radius - cand.distance;
+                    let geom = ContactGeometry {
+                        overlap,
+                        normal: n,
+                        reduced_radius: obj.radius,
+                        reduced_mass: 1.0 / inv_m_tri,
+                        relative_velocity: v_tri - obj.velocity,
+                    };
+                    let cf = hertz_mindlin(&c, &geom, &mut history[t], dt);
+                    load.force += cf.force_on_i;
+                    load.torque += n.cross(&cf.tangential_on_i) * obj.radius;
+                    load.normal_force_sum += cf.normal_force.max(0.0);
+                    load.contacts += 1;
+                    spread(&-cf.force_on_i, &w, tri, &mut m.force);
+                    stats.object_contacts += 1;
+                }
+            }
+        }
+        self.scratch = cands;
+        self.slot_of = slot_of;
+    }
+
+    /// Kinetic energy of all vertices, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.membranes.iter().map(Membrane::kinetic_energy).sum()
+    }
+
+    /// Heap bytes of the contact state.
+    pub fn heap_bytes(&self) -> usize {
+        self.pairs.capacity() * std::mem::size_of::<TrianglePair>()
+            + self.object_history.capacity() * std::mem::size_of::<Vec3>()
+            + self.object_touching.capacity()
+    }
+}
+
+/// Decides which overlapping candidates of one body against one membrane are contacts. A face
+/// contact always counts. An edge or corner contact is redundant when another overlapping
+/// triangle sharing that edge or corner (so containing the same point) is at least as close:
+/// that triangle's contact already pushes the body away from the shared edge or corner; equal
+/// distances keep the lowest triangle, so a point shared by several triangles counts once. An
+/// edge or corner elsewhere (a fold or a spike of the membrane pressed between spheres) still
+/// counts. `slot_of` is scratch of one entry per triangle, `u32::MAX` on entry and on return.
+fn select_contacts(cands: &mut [Candidate], m: &Membrane, slot_of: &mut Vec<u32>) {
+    slot_of.resize(m.triangles.len(), u32::MAX);
+    for (k, c) in cands.iter().enumerate() {
+        if c.active {
+            slot_of[c.triangle as usize] = k as u32;
+        }
+    }
+    for k in 0..cands.len() {
+        if !cands[k].active {
+            continue;
+        }
+        let tri = m.triangles[cands[k].triangle as usize];
+        let shared: &[u32] = match cands[k].cp.feature {
+            Feature::Face => continue,
+            Feature::Vertex(v) => &tri[v as usize..v as usize + 1],
+            Feature::Edge(opposite) => {
+                let o = opposite as usize;
+                &[tri[(o + 1) % 3], tri[(o + 2) % 3]][..]
+            }
+        };
+        let d = cands[k].distance;
+        let redundant = m.vertex_triangles[shared[0] as usize].iter().any(|&t| {
+            let j = slot_of[t as usize];
+            if j == u32::MAX || j as usize == k {
+                return false;
+            }
+            // For an edge, the triangle must hold both of its vertices.
+            if shared.len() == 2 && !m.triangles[t as usize].contains(&shared[1]) {
+                return false;
+            }
+            let c = &cands[j as usize];
+            c.active && (c.distance < d || (c.distance == d && c.triangle < cands[k].triangle))
+        });
+        if redundant {
+            cands[k].active = false;
+        }
+    }
+    for c in cands.iter() {
+        slot_of[c.triangle as usize] = u32::MAX;
+    }
+    // A zero distance has no normal: the centre lies on the membrane, far outside the valid
+    // range of the law; it is left out here and reported by the overlap statistics.
+    for c in cands.iter_mut() {
+        if c.active && c.distance <= 0.0 {
+            c.active = false;
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! A small hollow-sphere case (the paper's Fig. 9 scene, scaled down so it runs in seconds): the
+//! pressure on the rigid inner sphere rises as the granulate's Young's modulus falls.
+
+use sim_core::scene::HollowSphereSpec;
+
+fn small_spec() -> HollowSphereSpec {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../params/hollow_sphere.yaml");
+    let mut spec = HollowSphereSpec::load(&path).expect("the shipped scene loads");
+    // About half the paper's radii, the same 2 mm spheres (2.25 diameters of granulate), a
+    // level-2 mesh (320 triangles per membrane).
+    spec.inner_radius = 0.01;
+    spec.outer_radius = 0.019;
+    spec.membrane.level = 2;
+    spec.rest.max_time = 0.05;
+    spec
+}
+
+#[test]
+fn pressure_on_the_inner_sphere_rises_as_the_granulate_softens() {
+    let spec = small_spec();
+    let packing = spec.pack().expect("packing");
+    println!(
+        "{} spheres, volume fraction {:.3}",
+        packing.positions.len(),
+        packing.volume_fraction
+    );
+    let mut last = None;
+    for e in [1e9, 3e8, 1e8] {
+        let r = spec.run(e, &packing, 1, &mut |_| {}).expect("run");
+        println!(
+            "E {e:.0e} Pa: p = {:.1} Pa (spread {:.3}), at rest {} after {:.4} s ({} steps), \
+             peak overlap/r {:.4}, valid {}",
+            r.pressure,
+            r.pressure_spread,
+            r.at_rest,
+            r.time,
+            r.steps,
+            r.peak_overlap_ratio,
+            r.valid()
+        );
+        assert!(
+            r.at_rest,
+            "E = {e:e}: not at rest within {} s",
+            spec.rest.max_time
+        );
+        assert!(r.valid(), "E = {e:e}: the run is flagged");
+        assert!(r.pressure.is_finite() && r.pressure >= 0.0);
+        if let Some(stiffer) = last {
+            assert!(
+                r.pressure > stiffer,
+                "E = {e:e}: p = {} Pa is not above the stiffer granulate's {stiffer} Pa",
+                r.pressure
+            );
+        }
+        last = Some(r.pressure);
+    }
+}
+
+#[test]
+fn invalid_scene_values_name_the_field() {
+    let mut spec = small_spec();
+    spec.outer_radius = 0.012;
+    let e = spec.validate().unwrap_err().to_string();
+    assert!(e.contains("hollow_sphere.outer_radius"), "{e}");
+    let mut spec = small_spec();
+    spec.grain.poisson_ratio = 0.7;
+    let e = spec.validate().unwrap_err().to_string();
+    assert!(
+        e.contains("hollow_sphere.grain") && e.contains("poisson"),
+        "{e}"
+    );
+    let mut spec = small_spec();
+    spec.membrane.level = 12;
+    let e = spec.validate().unwrap_err().to_string();
+    assert!(e.contains("hollow_sphere.membrane.level"), "{e}");
+}

@@ -1,0 +1,333 @@
+//! The mass-spring membrane against thin-shell theory, its coupling to the spheres (force
+//! balance through the barycentric spreading) and containment under the full vacuum.
+
+use integration_tests::{material, table};
+use sim_core::dem::{DemSettings, DemWorld, KinematicSphere, Particles, Vec3};
+use sim_core::membrane::{
+    icosphere, lattice_spring_constant, EvacuatedSide, Membrane, MembraneSpec,
+};
+use sim_core::scene::hollow_sphere::flatness;
+use sim_core::scene::{pack_shell, ShellPackingSpec};
+
+fn spec(radius: f64, level: u32, side: EvacuatedSide) -> MembraneSpec {
+    MembraneSpec {
+        center: [0.0; 3],
+        radius,
+        level,
+        thickness: 3e-4,
+        youngs_modulus: 1.25e6,
+        poisson_ratio: 0.33,
+        density: 1000.0,
+        spring_damping_ratio: 1.0,
+        bending_scale: 1.0,
+        evacuated_side: side,
+        material: "latex".into(),
+    }
+}
+
+fn no_gravity() -> DemSettings {
+    DemSettings {
+        gravity: Vec3::zeros(),
+        ..DemSettings::default()
+    }
+}
+
+/// Thin-shell membrane theory: a sphere of radius R, in-plane stiffness E t and Poisson's ratio
+/// nu under internal pressure p expands by w = p R^2 (1 - nu) / (2 E t). The triangular spring
+/// lattice has E t = 2 k / sqrt 3 and nu = 1/3, so w = p R^2 / (2 sqrt(3) k).
+#[test]
+fn pressurised_membrane_reaches_the_thin_shell_deflection_and_converges_with_level() {
+    let (radius, p) = (0.034, 100.0);
+    let k = lattice_spring_constant(3e-4, 1.25e6);
+    let theory = p * radius * radius / (2.0 * 3f64.sqrt() * k);
+    let mut errors = Vec::new();
+    let mut deflections = Vec::new();
+    for level in [2, 3, 4] {
+        // Overpressure inside = the outside "evacuated": the load points outwards.
+        let m = Membrane::new(&spec(radius, level, EvacuatedSide::Outside), 0, "m").unwrap();
+        let contacts = table(vec![material(1e7, 0.3, 0.5, 0.5, 1000.0)]);
+        let mut w = DemWorld::with_boundaries(
+            Particles::default(),
+            vec![],
+            vec![m],
+            vec![],
+            contacts,
+            no_gravity(),
+        )
+        .unwrap();
+        w.set_pressure_difference(0, p).unwrap();
+        let dt = w.time_step();
+        // About 120 ms: many periods of the breathing mode (about 3.5 ms).
+        let steps = (0.12 / dt) as u64;
+        w.run(steps).unwrap();
+        let r0 = w.membranes()[0].mean_radius(&Vec3::zeros());
+        w.run(steps / 10).unwrap();
+        let r1 = w.membranes()[0].mean_radius(&Vec3::zeros());
+        let deflection = r1 - radius;
+        let err = deflection / theory - 1.0;
+        println!(
+            "level {level}: dt {dt:.3e} s, {steps} steps, deflection {deflection:.6e} m vs \
+             theory {theory:.6e} m: error {err:+.4}; drift over the last 10 %: {:.2e} m; KE {:.2e} J",
+            r1 - r0,
+            w.kinetic_energy()
+        );
+        assert!((r1 - r0).abs() < 1e-3 * theory, "not at rest");
+        errors.push(err.abs());
+        deflections.push(deflection);
+    }
+    // The irregular icosphere lattice is slightly softer than the equilateral one the spring
+    // rule assumes; the deflection converges (successive changes shrink) to within 5 %.
+    let changes = [
+        (deflections[1] - deflections[0]).abs(),
+        (deflections[2] - deflections[1]).abs(),
+    ];
+    println!("changes between levels: {changes:?} m");
+    assert!(
+        errors[1] < 0.05,
+        "level 3 error {} (tolerance 5 %)",
+        errors[1]
+    );
+    assert!(
+        errors[2] < 0.05,
+        "level 4 error {} (tolerance 5 %)",
+        errors[2]
+    );
+    assert!(
+        changes[1] < 0.5 * changes[0],
+        "no convergence with level: {changes:?}"
+    );
+}
+
+/// A sphere pressed obliquely and spinning against a triangle: the forces on the vertices and
+/// on the sphere cancel (Newton's third law through the barycentric spreading), and the torque
+/// the vertex forces exert is that of the triangle's contact force at the contact point.
+#[test]
+fn barycentric_spreading_balances_force_and_torque() {
+    let m = Membrane::from_mesh(
+        icosphere(1, Vec3::zeros(), 0.05),
+        300.0,
+        0.0,
+        0.3,
+        0.0,
+        EvacuatedSide::Inside,
+        1,
+    );
+    // Inside the membrane, near triangle 7, off its centroid, overlapping it.
+    let [a, b, c] = m.corners(7);
+    let normal = (b - a).cross(&(c - a)).normalize();
+    let point = a * 0.5 + b * 0.3 + c * 0.2;
+    let r = 0.004;
+    let centre = point - normal * (r - 2e-5);
+    let mut particles = Particles::default();
+    particles.push(centre, r, 1000.0, 0);
+    // Approaching the triangle and sliding along it.
+    particles.velocity[0] = normal * 0.05 + (b - a).normalize() * 0.3;
+    particles.angular_velocity[0] = Vec3::new(5.0, 1.0, -3.0);
+    let contacts = table(vec![
+        material(1e7, 0.3, 0.5, 0.5, 1000.0),
+        material(1e7, 0.3, 0.9, 1.16, 1000.0),
+    ]);
+    let mut w =
+        DemWorld::with_boundaries(particles, vec![], vec![m], vec![], contacts, no_gravity())
+            .unwrap();
+    // One step so that the tangential history is non-zero.
+    w.step().unwrap();
+    assert_eq!(w.diagnostics().membrane_contacts, 1);
+    let mem = &w.membranes()[0];
+    let f_vertices: Vec3 = mem.forces().iter().sum();
+    let f_sphere = w.particles().force[0];
+    // The springs pull too once the vertices moved: subtract them by evaluating the contact
+    // alone is not possible from outside, so compare with the spring-free share instead: the
+    // springs and hinges exert no net force, so the sums must still cancel.
+    let scale = f_sphere.norm();
+    println!("sphere force {f_sphere:?} N, vertex sum {f_vertices:?} N");
+    assert!(scale > 0.0);
+    assert!((f_vertices + f_sphere).norm() < 1e-12 * scale);
+    // Torque about the origin: the vertex forces act like -F at the contact point x_c; with the
+    // sphere's own torque the total is (r - d) n x F_t, the lever-arm defect every DEM contact
+    // has (the sphere's arm is r, the contact point sits at d = r - overlap).
+    let x = mem.positions();
+    let torque_vertices: Vec3 = x.iter().zip(mem.forces()).map(|(p, f)| p.cross(f)).sum();
+    let p = w.particles();
+    let torque_sphere = p.position[0].cross(&p.force[0]) + p.torque[0];
+    let total = torque_vertices + torque_sphere;
+    let tri = w.membranes()[0].corners(7);
+    let n = (tri[1] - tri[0]).cross(&(tri[2] - tri[0])).normalize();
+    let overlap = r - (p.position[0] - tri[0]).dot(&n).abs();
+    let f_t = p.force[0] - n * p.force[0].dot(&n);
+    let defect = (overlap * f_t.norm()).max(1e-300);
+    println!(
+        "net torque {:.3e} N m, lever-arm defect bound {defect:.3e} N m",
+        total.norm()
+    );
+    assert!(total.norm() <= defect * 1.01 + 1e-15 * scale);
+}
+
+/// A bag (r = 0.02 m, 1280 triangles) filled by the seeded packing procedure, evacuated to
+/// 90 kPa (ramped over the first fifth), 1e5 steps: no sphere leaves the bag and the membrane
+/// does not cross itself.
+#[test]
+fn membrane_bag_contains_its_spheres_under_full_vacuum_for_1e5_steps() {
+    let bag_r = 0.02;
+    let m = Membrane::new(&spec(bag_r, 3, EvacuatedSide::Inside), 1, "bag").unwrap();
+    let r = 0.002;
+    let packing = pack_shell(&ShellPackingSpec {
+        center: [0.0; 3],
+        inner_radius: 0.0,
+        outer_radius: bag_r * flatness(3) * (1.0 - 1e-4),
+        particle_radius: r,
+        seed: 11,
+    })
+    .unwrap();
+    let mut particles = Particles::default();
+    for x in &packing.positions {
+        particles.push(*x, r, 2500.0, 0);
+    }
+    let count = particles.len();
+    let contacts = table(vec![
+        material(1e8, 0.245, 0.5, 0.16, 2500.0),
+        material(1e8, 0.245, 0.926, 1.16, 2500.0),
+    ]);
+    let mut w =
+        DemWorld::with_boundaries(particles, vec![], vec![m], vec![], contacts, no_gravity())
+            .unwrap();
+    let steps = 100_000u64;
+    let ramp = steps / 5;
+    let chunk = 500;
+    let mut worst_winding = f64::INFINITY;
+    for s in (0..steps).step_by(chunk as usize) {
+        let dp = 9e4 * ((s as f64) / ramp as f64).min(1.0);
+        w.set_pressure_difference(0, dp).unwrap();
+        w.run(chunk).unwrap();
+        let mem = &w.membranes()[0];
+        for x in &w.particles().position {
+            worst_winding = worst_winding.min(mem.winding_number(x));
+        }
+        assert!(
+            worst_winding > 0.5,
+            "a sphere left the bag by step {}",
+            s + chunk
+        );
+    }
+    let d = w.diagnostics();
+    let mem = &w.membranes()[0];
+    println!(
+        "{count} spheres (fraction {:.3}), dt {:.3e} s, {steps} steps: smallest winding number \
+         {worst_winding:.6}, volume {:.4e} m^3 (start {:.4e}), peak overlap/r {:.4}, membrane \
+         contacts {}, self-intersection {:?}, list builds {}",
+        packing.volume_fraction,
+        w.time_step(),
+        mem.volume(),
+        4.0 / 3.0 * std::f64::consts::PI * bag_r.powi(3),
+        d.peak_overlap_ratio,
+        d.membrane_contacts,
+        d.self_intersection,
+        d.membrane_list_builds
+    );
+    assert!(d.self_intersection.is_none());
+    assert!(d.invalid_overlap.is_none(), "{:?}", d.invalid_overlap);
+    assert!(
+        d.membrane_contacts > count / 4,
+        "the membrane presses on the spheres"
+    );
+}
+
+/// A vertex driven through the opposite side of its own membrane is reported as a
+/// self-intersection (and stops the run with the stop policy).
+#[test]
+fn a_vertex_crossing_its_membrane_is_reported() {
+    // Nearly slack springs, so the vertex flies through the centre to the far side.
+    let m = Membrane::from_mesh(
+        icosphere(2, Vec3::zeros(), 0.02),
+        1e-3,
+        0.0,
+        0.3,
+        0.0,
+        EvacuatedSide::Inside,
+        0,
+    );
+    let contacts = table(vec![material(1e7, 0.3, 0.5, 0.5, 1000.0)]);
+    let settings = DemSettings {
+        time_step: Some(1e-5),
+        overlap_policy: sim_core::dem::OverlapPolicy::Stop,
+        skin: 0.002,
+        ..no_gravity()
+    };
+    let mut w = DemWorld::with_boundaries(
+        Particles::default(),
+        vec![],
+        vec![m],
+        vec![],
+        contacts,
+        settings,
+    )
+    .unwrap();
+    // Aim at the centroid of the triangle most nearly opposite (the antipode is a vertex, where
+    // the crossing would be on triangle edges).
+    let mem = &w.membranes()[0];
+    let x0 = mem.positions()[0];
+    let target = (0..mem.triangles().len())
+        .map(|t| mem.corners(t).iter().sum::<Vec3>() / 3.0)
+        .min_by(|a, b| a.dot(&x0).total_cmp(&b.dot(&x0)))
+        .unwrap();
+    w.set_vertex_velocity(0, 0, (target - x0).normalize() * 10.0)
+        .unwrap();
+    // 0.04 m at 10 m/s: the far side is reached after about 400 steps.
+    let err = w.run(1000).unwrap_err();
+    println!("{err} (after {} steps)", w.step_count());
+    assert!(
+        matches!(
+            err,
+            sim_core::SimError::SelfIntersection {
+                membrane: 0,
+                vertex: 0,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    let event = w.diagnostics().self_intersection.expect("recorded");
+    assert!(
+        (380..=420).contains(&event.step),
+        "crossing at step {}",
+        event.step
+    );
+}
+
+/// A kinematic sphere pressed into a membrane from inside measures a load equal and opposite to
+/// the force the membrane vertices receive.
+#[test]
+fn kinematic_sphere_load_balances_the_membrane() {
+    let m = Membrane::new(&spec(0.02, 2, EvacuatedSide::Outside), 1, "inner").unwrap();
+    let object = KinematicSphere {
+        center: Vec3::new(0.0, 0.0, 0.0005),
+        velocity: Vec3::zeros(),
+        radius: 0.0199,
+        material: 0,
+    };
+    let contacts = table(vec![
+        material(2.8e9, 0.38, 0.67, 1.2, 1000.0),
+        material(1e8, 0.245, 0.926, 1.16, 1000.0),
+    ]);
+    let w = DemWorld::with_boundaries(
+        Particles::default(),
+        vec![],
+        vec![m],
+        vec![object],
+        contacts,
+        no_gravity(),
+    )
+    .unwrap();
+    let load = w.object_loads()[0];
+    let vertices: Vec3 = w.membranes()[0].forces().iter().sum();
+    println!(
+        "load {:?} N over {} contacts, vertex sum {vertices:?} N",
+        load.force, load.contacts
+    );
+    assert!(load.contacts > 0);
+    assert!(
+        load.force.z < 0.0,
+        "pushed up into the top: the membrane pushes it down"
+    );
+    assert!((load.force + vertices).norm() < 1e-12 * load.normal_force_sum);
+}
