@@ -162,6 +162,11 @@ pub(crate) fn check_positive(field: &str, value: f64) -> Result<f64, ConfigError
     check_range(field, value, 0.0, true, f64::INFINITY, true, "(0, inf)")
 }
 
+/// `value >= 0`, finite.
+pub(crate) fn check_non_negative(field: &str, value: f64) -> Result<f64, ConfigError> {
+    check_range(field, value, 0.0, false, f64::INFINITY, true, "[0, inf)")
+}
+
 /// Every component finite.
 pub(crate) fn check_finite3(field: &str, v: [f64; 3]) -> Result<[f64; 3], ConfigError> {
     for (k, c) in v.iter().enumerate() {

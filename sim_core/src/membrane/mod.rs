@@ -189,15 +189,7 @@ impl Membrane {
             false,
             "[0, 1]",
         )?;
-        check_range(
-            &f("bending_scale"),
-            spec.bending_scale,
-            0.0,
-            false,
-            f64::INFINITY,
-            true,
-            "[0, inf)",
-        )?;
+        crate::error::check_non_negative(&f("bending_scale"), spec.bending_scale)?;
         let mesh = icosphere(spec.level, Vec3::from(spec.center), spec.radius);
         let plate = spec.youngs_modulus * spec.thickness.powi(3)
             / (12.0 * (1.0 - spec.poisson_ratio * spec.poisson_ratio));

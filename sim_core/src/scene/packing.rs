@@ -20,7 +20,7 @@ use crate::dem::{
     ContactTable, ContactVariant, DemSettings, DemWorld, KinematicSphere, MaterialSpec, Particles,
     Vec3,
 };
-use crate::error::{check_positive, check_range, ConfigError, SimError};
+use crate::error::{check_positive, ConfigError, SimError};
 
 /// Speed below which the settling spheres count as at rest (root mean square), m/s.
 pub const REST_SPEED: f64 = 2e-3;
@@ -70,15 +70,7 @@ const MAX_STEPS: u64 = 400_000;
 pub fn pack_shell(spec: &ShellPackingSpec) -> Result<Packing, PackingError> {
     crate::error::check_finite3("packing.center", spec.center)?;
     let r = check_positive("packing.particle_radius", spec.particle_radius)?;
-    check_range(
-        "packing.inner_radius",
-        spec.inner_radius,
-        0.0,
-        false,
-        f64::INFINITY,
-        true,
-        "[0, inf)",
-    )?;
+    crate::error::check_non_negative("packing.inner_radius", spec.inner_radius)?;
     if !(spec.outer_radius >= spec.inner_radius + 2.0 * r) {
         return Err(ConfigError::OutOfRange {
             field: "packing.outer_radius".into(),
