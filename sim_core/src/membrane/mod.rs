@@ -330,6 +330,20 @@ impl Membrane {
         self.triangles[t].map(|v| self.position[v as usize])
     }
 
+    /// Velocity (m/s) and inverse point-impulse mass `sum_k w_k^2 / m_k` (1/kg) of the point
+    /// with barycentric weights `w` on triangle `tri` (its vertex indices).
+    #[inline]
+    pub(crate) fn point_motion(&self, tri: [u32; 3], w: &[f64; 3]) -> (Vec3, f64) {
+        let mut v = Vec3::zeros();
+        let mut inv_m = 0.0;
+        for k in 0..3 {
+            let i = tri[k] as usize;
+            v += self.velocity[i] * w[k];
+            inv_m += w[k] * w[k] * self.inv_mass[i];
+        }
+        (v, inv_m)
+    }
+
     /// Total mass, kg.
     pub fn total_mass(&self) -> f64 {
         self.mass.iter().sum()

@@ -365,10 +365,7 @@ impl Boundaries {
                 let tri = m.triangles[cand.triangle as usize];
                 let w = cand.cp.weights;
                 let n = (cand.cp.point - xi) / cand.distance;
-                let v_tri: Vec3 = (0..3).map(|k| m.velocity[tri[k] as usize] * w[k]).sum();
-                let inv_m_tri: f64 = (0..3)
-                    .map(|k| w[k] * w[k] * m.inv_mass[tri[k] as usize])
-                    .sum();
+                let (v_tri, inv_m_tri) = m.point_motion(tri, &w);
                 let rel = v_tri - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
                 let overlap = ri - cand.distance;
                 let geom = ContactGeometry {
@@ -497,10 +494,7 @@ impl Boundaries {
                     let w = cand.cp.weights;
                     // Normal from the object (body i) to the triangle (body j).
                     let n = (cand.cp.point - obj.center) / cand.distance;
-                    let v_tri: Vec3 = (0..3).map(|k| m.velocity[tri[k] as usize] * w[k]).sum();
-                    let inv_m_tri: f64 = (0..3)
-                        .map(|k| w[k] * w[k] * m.inv_mass[tri[k] as usize])
-                        .sum();
+                    let (v_tri, inv_m_tri) = m.point_motion(tri, &w);
                     let overlap = obj.radius - cand.distance;
                     let geom = ContactGeometry {
                         overlap,
