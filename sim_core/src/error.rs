@@ -16,6 +16,13 @@ pub enum ConfigError {
         value: f64,
         valid: &'static str,
     },
+    /// A numeric field outside a range that depends on other fields (the range is computed).
+    #[error("{field} = {value} is out of range: valid range is {valid}")]
+    OutOfDerivedRange {
+        field: String,
+        value: f64,
+        valid: String,
+    },
     /// A numeric field that is NaN or infinite.
     #[error("{field} = {value} is not finite: valid range is {valid}")]
     NotFinite {

@@ -9,6 +9,7 @@
 pub mod continuum;
 pub mod dem;
 pub mod error;
+pub mod grip;
 pub mod membrane;
 pub mod scene;
 

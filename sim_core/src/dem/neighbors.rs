@@ -144,11 +144,10 @@ impl NeighborList {
         let mut cell = min_cell.max(f64::MIN_POSITIVE);
         let max_cells = (MAX_CELLS_PER_SPHERE * position.len()).max(27);
         let dims = loop {
-            let d = [
-                (extent.x / cell) as usize + 1,
-                (extent.y / cell) as usize + 1,
-                (extent.z / cell) as usize + 1,
-            ];
+            // Capped in floating point: a sphere flung far away (a diverging state, reported
+            // by the world) must not overflow the cell count.
+            let cells = |e: f64| (e / cell).min(1e12) as usize + 1;
+            let d = [cells(extent.x), cells(extent.y), cells(extent.z)];
             if d[0].saturating_mul(d[1]).saturating_mul(d[2]) <= max_cells {
                 break d;
             }

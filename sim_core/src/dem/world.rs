@@ -747,6 +747,20 @@ impl DemWorld {
         Ok(())
     }
 
+    /// Moves kinematic sphere `k` to `center` (m, finite) between steps, for placing it (its
+    /// contacts are found by a full search every step, so no list needs rebuilding).
+    pub fn set_object_center(&mut self, k: usize, center: Vec3) -> Result<(), ConfigError> {
+        crate::error::check_index(
+            "object",
+            k,
+            self.boundaries.objects.len(),
+            "[0, number of kinematic spheres)",
+        )?;
+        crate::error::check_finite3("object_center", center.into())?;
+        self.boundaries.objects[k].center = center;
+        Ok(())
+    }
+
     /// Sets the velocity of vertex `v` of membrane `k` (m/s, finite).
     pub fn set_vertex_velocity(
         &mut self,

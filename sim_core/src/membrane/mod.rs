@@ -344,6 +344,44 @@ impl Membrane {
         (v, inv_m)
     }
 
+    /// Fixes vertices to a rigid mount: they keep their position (zero velocity, infinite mass:
+    /// forces on them are taken by the mount). Indices out of range are an error naming the
+    /// index; nothing is pinned then.
+    pub fn pin(&mut self, vertices: &[usize]) -> Result<(), ConfigError> {
+        for &v in vertices {
+            crate::error::check_index("pinned vertex", v, self.position.len(), "[0, vertices)")?;
+        }
+        for &v in vertices {
+            self.inv_mass[v] = 0.0;
+            self.velocity[v] = Vec3::zeros();
+        }
+        Ok(())
+    }
+
+    /// Scales the vertex positions about `center` by `factor` (> 0) without changing the rest
+    /// lengths: `factor > 1` pre-stretches the membrane (it then pulls inward with the tension
+    /// of the strain `factor - 1`).
+    pub fn stretch(&mut self, center: &Vec3, factor: f64) -> Result<(), ConfigError> {
+        check_positive("stretch factor", factor)?;
+        for x in &mut self.position {
+            *x = center + (*x - center) * factor;
+        }
+        Ok(())
+    }
+
+    /// True for a vertex fixed by [`Membrane::pin`].
+    pub fn is_pinned(&self, v: usize) -> bool {
+        self.inv_mass[v] == 0.0
+    }
+
+    /// Sum of the forces the pinned vertices pass to the mount in the last force evaluation, N.
+    pub fn mount_force(&self) -> Vec3 {
+        (0..self.position.len())
+            .filter(|&v| self.inv_mass[v] == 0.0)
+            .map(|v| self.force[v])
+            .sum()
+    }
+
     /// Total mass, kg.
     pub fn total_mass(&self) -> f64 {
         self.mass.iter().sum()

@@ -6,6 +6,7 @@
 //! `gripper_sim` node with `--params-file` and to `jamgrip` with `--scene`.
 
 pub mod box_scene;
+pub mod gripper;
 pub mod hollow_sphere;
 pub mod packing;
 
@@ -15,6 +16,7 @@ use std::path::Path;
 use crate::error::ConfigError;
 
 pub use box_scene::{BoxScene, BoxSceneSpec};
+pub use gripper::{GripperError, GripperSpec};
 pub use hollow_sphere::{HollowSphereResult, HollowSphereSpec};
 pub use packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
 

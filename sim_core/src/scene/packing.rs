@@ -7,7 +7,7 @@
 //!    loose volume fraction of 0.25;
 //! 2. frictionless DEM with a central acceleration `g_c` towards the centre (the spheres settle
 //!    onto the rigid inner sphere, or into a ball) and a viscous drag `gamma` until the
-//!    root-mean-square speed falls below [`REST_SPEED`] (frictionless spheres settled under load
+//!    root-mean-square speed falls below [`rest_speed`] (frictionless spheres settled under load
 //!    reach random close packing, 0.64 in the bulk);
 //! 3. the load is eased off to 1 % over as long again, under drag, so the overlaps left by the
 //!    settling load all but vanish (the packing is then nearly stress free, whatever stiffness
@@ -22,8 +22,15 @@ use crate::dem::{
 };
 use crate::error::{check_positive, ConfigError, SimError};
 
-/// Speed below which the settling spheres count as at rest (root mean square), m/s.
+/// Speed below which settling spheres of radius 2 mm count as at rest (root mean square), m/s.
 pub const REST_SPEED: f64 = 2e-3;
+
+/// Rest speed for spheres of radius `r` (m): [`REST_SPEED`] scaled with the settling speed
+/// scale `sqrt(g_c r)`, so larger spheres (whose rattlers move faster under the same central
+/// load) are held to the same relative bound.
+pub fn rest_speed(r: f64) -> f64 {
+    REST_SPEED * (r / 0.002).sqrt()
+}
 
 /// What to pack.
 #[derive(Debug, Clone, PartialEq)]
@@ -146,7 +153,7 @@ pub fn pack_shell(spec: &ShellPackingSpec) -> Result<Packing, PackingError> {
             let p = world.particles();
             let rms =
                 (p.velocity.iter().map(|v| v.norm_squared()).sum::<f64>() / p.len() as f64).sqrt();
-            let settled = rms < REST_SPEED && steps - phase_start > 1000;
+            let settled = rms < rest_speed(r) && steps - phase_start > 1000;
             if phase > 0.0 && settled {
                 settle_steps = steps - phase_start;
                 break;

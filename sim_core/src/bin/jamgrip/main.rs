@@ -119,6 +119,78 @@ enum Command {
         #[arg(long, default_value_t = 121)]
         resolution: usize,
     },
+    /// One grip cycle of a gripping scene (paper section 3.2): holding force, phase times and
+    /// diagnostics, one `key: value` per line.
+    Grip {
+        /// Scene parameter file (a `gripper` block).
+        #[arg(long, default_value = "params/gripper_eps.yaml")]
+        scene: PathBuf,
+        /// Fidelity: analytic, coarse or full.
+        #[arg(long, default_value = "full")]
+        fidelity: sim_core::grip::Fidelity,
+        /// Granulate Young's modulus, Pa (default: the scene's).
+        #[arg(long)]
+        youngs: Option<f64>,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Write the load-cell signal to this CSV file.
+        #[arg(long)]
+        signal: Option<PathBuf>,
+    },
+    /// The load-cell force through one grip cycle for soft and rigid particles, phases shaded
+    /// (paper Fig. 2): CSV and PNG in --out.
+    ForceSignal {
+        /// Soft-particle scene.
+        #[arg(long, default_value = "params/gripper_eps.yaml")]
+        soft: PathBuf,
+        /// Rigid-particle scene.
+        #[arg(long, default_value = "params/gripper_glass.yaml")]
+        rigid: PathBuf,
+        /// Fidelity: coarse or full (analytic has no signal dynamics).
+        #[arg(long, default_value = "full")]
+        fidelity: sim_core::grip::Fidelity,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output directory.
+        #[arg(long, default_value = "results/force-signal")]
+        out: PathBuf,
+    },
+    /// Holding forces of independent packings (seeds 1..=N) for soft and rigid particles, their
+    /// means and the ratio of the means (paper Fig. 3): CSV and PNG in --out.
+    Repeatability {
+        #[arg(long, default_value = "params/gripper_eps.yaml")]
+        soft: PathBuf,
+        #[arg(long, default_value = "params/gripper_glass.yaml")]
+        rigid: PathBuf,
+        /// Fidelity: analytic, coarse or full.
+        #[arg(long, default_value = "full")]
+        fidelity: sim_core::grip::Fidelity,
+        /// Packings per material.
+        #[arg(long, default_value_t = 6)]
+        seeds: u64,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long, default_value = "results/repeatability")]
+        out: PathBuf,
+    },
+    /// Holding force against the granulate's Young's modulus, log spaced from 1e6 to 1e10 Pa,
+    /// with a hyperbolic fit and the continuum value (paper Fig. 10): CSV and PNG in --out.
+    HoldingForceSweep {
+        #[arg(long, default_value = "params/gripper_sweep.yaml")]
+        scene: PathBuf,
+        /// Fidelity: coarse or full.
+        #[arg(long, default_value = "full")]
+        fidelity: sim_core::grip::Fidelity,
+        /// Points of the sweep (at least 9).
+        #[arg(long, default_value_t = 9)]
+        points: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long, default_value = "results/holding-force-sweep")]
+        out: PathBuf,
+    },
     /// Write a benchmark box of any size for jamgrip and LIGGGHTS: the bench scene's lattice
     /// (4.6 mm, seeded jitter up to 0.2 mm per axis, about 12 layers), footprint scaled with N.
     MakeBox {
@@ -134,6 +206,7 @@ enum Command {
     },
 }
 
+mod grip_studies;
 mod studies;
 
 fn main() -> ExitCode {
@@ -166,6 +239,35 @@ fn main() -> ExitCode {
             out,
             inner_gap,
         } => studies::hollow_sphere(&scene, youngs, sweep, points, threads, &out, inner_gap),
+        Command::Grip {
+            scene,
+            fidelity,
+            youngs,
+            threads,
+            signal,
+        } => grip_studies::grip(&scene, fidelity, youngs, threads, signal.as_deref()),
+        Command::ForceSignal {
+            soft,
+            rigid,
+            fidelity,
+            threads,
+            out,
+        } => grip_studies::force_signal(&soft, &rigid, fidelity, threads, &out),
+        Command::Repeatability {
+            soft,
+            rigid,
+            fidelity,
+            seeds,
+            threads,
+            out,
+        } => grip_studies::repeatability(&soft, &rigid, fidelity, seeds, threads, &out),
+        Command::HoldingForceSweep {
+            scene,
+            fidelity,
+            points,
+            threads,
+            out,
+        } => grip_studies::holding_force_sweep(&scene, fidelity, points, threads, &out),
         Command::CounterpressureMap { out, resolution } => {
             studies::counterpressure_map(&out, resolution)
         }

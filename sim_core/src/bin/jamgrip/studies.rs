@@ -14,7 +14,7 @@ use sim_core::scene::HollowSphereSpec;
 type Res = Result<(), Box<dyn std::error::Error>>;
 
 /// Makes a TrueType font known to plotters as "sans-serif" (`JAMGRIP_FONT` or DejaVu Sans).
-fn register_font() -> Result<(), Box<dyn std::error::Error>> {
+pub(crate) fn register_font() -> Result<(), Box<dyn std::error::Error>> {
     let candidates = [
         std::env::var("JAMGRIP_FONT").unwrap_or_default(),
         "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".into(),
@@ -34,7 +34,7 @@ fn register_font() -> Result<(), Box<dyn std::error::Error>> {
     )
 }
 
-fn create_dir(out: &Path) -> Res {
+pub(crate) fn create_dir(out: &Path) -> Res {
     std::fs::create_dir_all(out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
     Ok(())
 }

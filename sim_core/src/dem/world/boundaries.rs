@@ -500,7 +500,13 @@ impl Boundaries {
                         overlap,
                         normal: n,
                         reduced_radius: obj.radius,
-                        reduced_mass: 1.0 / inv_m_tri,
+                        // A triangle of pinned vertices is fixed like the kinematic object:
+                        // its damping then uses the object's mass scale (radius^3 rho).
+                        reduced_mass: if inv_m_tri > 0.0 {
+                            1.0 / inv_m_tri
+                        } else {
+                            table.material(obj.material).density * obj.radius.powi(3)
+                        },
                         relative_velocity: v_tri - obj.velocity,
                     };
                     let cf = hertz_mindlin(&c, &geom, &mut history[t], dt);

@@ -1,0 +1,64 @@
+# The gripping scene of the paper's E sweep (section 3.2, Fig. 10): the particles of Table 1
+# (E is swept from 1e6 to 1e10 Pa by `jamgrip holding-force-sweep`).
+# A spherical latex bag (r = 0.04 m, 1280 triangles) mounted at its top, partly filled, grips a
+# rigid sphere (r = 0.01 m, Table 2) that the stage pushes in from below and pulls out again.
+# Read by `jamgrip grip|force-signal|repeatability --scene` and by gripper_sim (--params-file).
+gripper_sim:
+  ros__parameters:
+    gripper:
+      seed: 1
+      particle_radius: 0.002          # m, Table 1 (EPS beads of the experiment: 4.2 mm diameter)
+      bag_radius: 0.04                # m, the paper's bag (the experiment: 73 mm diameter)
+      mount_angle: 60.0               # degrees: vertices within 60 deg of the top pole are fixed
+      fill_fraction: 1.0              # of the bag's dense packing, lowest spheres first
+      grain:                          # Table 1
+        youngs_modulus: 1.0e8         # Pa, overridden by the sweep
+        poisson_ratio: 0.245
+        restitution: 0.5
+        friction: 0.16
+        # Not given by the paper. Glass-like: the step scales as sqrt(rho / E), and the quasi-static
+        # holding force does not depend on the density beyond the fill's weight (0.1 N per
+        # 1000 kg/m^3 at full resolution), so a lighter grain would only cost steps at high E.
+        density: 2500.0               # kg/m^3
+      membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
+        restitution: 0.926
+        friction: 1.16
+      membrane:                       # as in the hollow-sphere scene: k = 324.76 N/m
+        level: 3                      # 642 vertices, 1280 triangles
+        thickness: 3.0e-4             # m
+        youngs_modulus: 1.25e6        # Pa
+        poisson_ratio: 0.33
+        density: 1000.0               # kg/m^3, latex
+        spring_damping_ratio: 0.3
+        bending_scale: 1.0
+      object:                         # Table 2; density of the experiment's steel sphere
+        youngs_modulus: 2.8e9         # Pa
+        poisson_ratio: 0.38
+        restitution: 0.67
+        friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
+        density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
+      object_radius: 0.01             # m, Table 2
+      bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
+      time_step: null                 # default: 0.1 x the critical step
+      neighbor_skin: 0.0004           # m
+      max_overlap_ratio: 0.1
+      settle:                         # the fill settles under gravity at ambient pressure
+        rest_speed: 0.005             # m/s, rms
+        window: 0.005                 # s
+        min_time: 0.03                # s
+        max_time: 0.15                # s
+        consolidation_pressure: 10000.0 # Pa on the frictionless fill
+      control_period: 0.0002          # s: process update and signal sample period
+      process:
+        fluidize_overpressure: 1000.0 # Pa
+        fluidize_time: 0.01           # s
+        approach_gap: 0.005           # m below the bag's lowest point (the 1 kPa fluidize inflation must not reach it)
+        indentation_depth: 0.015      # m of stage travel after first contact
+        immersion_speed: 0.1          # m/s
+        relaxation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
+        vacuum_pressure: 90000.0      # Pa, the paper's p_vac
+        vacuum_time_constant: 0.02    # s, pump lag
+        evacuation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
+        pull_speed: 0.1               # m/s
+        pull_distance: 0.04           # m at most
+        release_window: 0.002         # s without contact = released

@@ -1,0 +1,132 @@
+//! The grip process (paper section 2, Figs. 2 and 3; section 3.2, Fig. 10) behind one interface
+//! for every fidelity: a [`GripCycle`] state machine drives either the continuum model
+//! ([`analytic`]) or the DEM gripping scene ([`crate::scene::gripper`]), and both return a
+//! [`GripResult`].
+
+pub mod analytic;
+pub mod process;
+
+use serde::{Deserialize, Serialize};
+
+pub use analytic::{run_analytic, AnalyticGripper};
+pub use process::{
+    Command, GripCycle, GripProcessSpec, Measurement, Phase, PhaseBoundary, SettleSpec,
+};
+
+/// How much physics a run models ("model no more than a scene needs").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fidelity {
+    /// The continuum model only (Eq. 8): instant, no dynamics.
+    Analytic,
+    /// DEM with fewer, larger particles and a coarser membrane.
+    Coarse,
+    /// DEM at the paper's resolution.
+    Full,
+}
+
+impl Fidelity {
+    /// Every level, cheapest first.
+    pub const ALL: [Fidelity; 3] = [Fidelity::Analytic, Fidelity::Coarse, Fidelity::Full];
+
+    /// Lower-case name, as on the command line and in parameter files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Fidelity::Analytic => "analytic",
+            Fidelity::Coarse => "coarse",
+            Fidelity::Full => "full",
+        }
+    }
+}
+
+impl std::str::FromStr for Fidelity {
+    type Err = crate::ConfigError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Fidelity::ALL
+            .into_iter()
+            .find(|f| f.name() == s)
+            .ok_or_else(|| crate::ConfigError::UnknownReference {
+                field: "fidelity".into(),
+                what: "fidelity level (analytic, coarse, full)",
+                name: s.into(),
+            })
+    }
+}
+
+/// One sample of the load-cell signal.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct GripSample {
+    /// Time, s.
+    pub time: f64,
+    /// Force of the stage on the object along z (positive: pushing into the gripper), N; the
+    /// mean over the control period before `time`.
+    pub force_z: f64,
+    /// Stage position, m.
+    pub stage_position: f64,
+    /// Pressure difference across the membrane, Pa (negative: overpressure).
+    pub pressure_difference: f64,
+    /// The phase the sample was taken in.
+    pub phase: Phase,
+    /// Volume enclosed by the membrane, m^3 (NaN at the analytic fidelity): shows the gripper
+    /// shrinking under the vacuum.
+    pub bag_volume: f64,
+}
+
+/// What a grip cycle measured, at any fidelity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GripResult {
+    pub fidelity: Fidelity,
+    /// Largest pulling force during the pull, N (>= 0).
+    pub holding_force: f64,
+    /// The continuum model's holding force (Eq. 8) for the same geometry, friction and vacuum, N.
+    pub continuum_holding_force: f64,
+    /// Largest lifting force before the pull, N (>= 0; the gripper shrinking onto the object).
+    pub lifting_force_before_pull: f64,
+    /// The object was released within the pull distance.
+    pub released: bool,
+    /// Phase boundaries in order (fluidize first; done last if the cycle completed).
+    pub phases: Vec<PhaseBoundary>,
+    /// Time of first contact and of release, s.
+    pub contact_established: Option<f64>,
+    pub contact_lost: Option<f64>,
+    /// Relaxation and evacuation ended by the settle criterion, not by their time limit.
+    pub relaxation_settled: bool,
+    pub evacuation_settled: bool,
+    /// The load-cell signal.
+    pub signal: Vec<GripSample>,
+    /// Simulated time at the end, s.
+    pub end_time: f64,
+    /// DEM steps (0 at the analytic fidelity) and the step, s.
+    pub steps: u64,
+    pub time_step: f64,
+    /// Granulate spheres (0 at the analytic fidelity).
+    pub particles: usize,
+    /// Largest overlap / radius seen.
+    pub peak_overlap_ratio: f64,
+    /// The overlap detector flagged the run.
+    pub invalid_overlap: bool,
+    /// The membrane crossed itself.
+    pub self_intersection: bool,
+    /// The failure that stopped the run, if one did.
+    pub failure: Option<String>,
+}
+
+impl GripResult {
+    /// The cycle completed (done reached, object released) with no failure and no invalid-regime
+    /// flag.
+    pub fn valid(&self) -> bool {
+        self.released
+            && self.failure.is_none()
+            && !self.invalid_overlap
+            && !self.self_intersection
+            && self.phases.last().is_some_and(|b| b.phase == Phase::Done)
+    }
+
+    /// Start time of `phase`, s.
+    pub fn phase_start(&self, phase: Phase) -> Option<f64> {
+        self.phases
+            .iter()
+            .find(|b| b.phase == phase)
+            .map(|b| b.time)
+    }
+}

@@ -1,0 +1,535 @@
+//! The gripping scene of the paper (section 3.2, Figs. 2, 3 and 10): a spherical membrane bag
+//! filled with granulate, mounted at its top, gripping a rigid sphere the stage pushes in from
+//! below and pulls out again.
+//!
+//! Set-up:
+//! - the bag: a membrane of `bag_radius` centred at the origin, evacuated side inside; its
+//!   vertices within `mount_angle` (degrees) of the top pole are pinned to the rigid mount;
+//! - the granulate ([`GripperSpec::pack`]): 0.6 x the bag volume worth of spheres from a dense
+//!   random packing, seeded, the lowest `fill_fraction` kept; the membrane is pre-stretched so its
+//!   triangles clear every sphere;
+//! - consolidation: frictionless spheres under gravity and `settle.consolidation_pressure` (the
+//!   DEM analogue of tapping the filled bag: a loose fill would shrink by a quarter of its volume
+//!   when evacuated), then friction on and a second settling at ambient pressure; both with a
+//!   viscous drag of 40 1/s on spheres and vertices (settling only), each until the
+//!   root-mean-square speed stays below `settle.rest_speed` for `settle.window`, after
+//!   `settle.min_time` and before `settle.max_time`;
+//! - the object: a [`KinematicSphere`] of `object_radius` below the bag's lowest vertex by
+//!   `process.approach_gap`, moved along z by the stage; the contact force on it is the load
+//!   cell's reading ([`GripSample::force_z`]: the force the stage exerts on the object);
+//! - contacts: grain-grain with the grain material; grain-membrane and object-membrane with the
+//!   grain's stiffness and the membrane's restitution and friction (the paper: 0.926 and 1.16);
+//!   pairs take the smaller restitution and the smaller friction of the two materials, so the
+//!   object-membrane friction is min(1.2, 1.16) = 1.16, the mu of Eq. 8;
+//! - the grip process ([`GripCycle`]) updates the stage and the pressure every
+//!   `control_period`; the signal is the mean load over each period.
+
+use serde::{Deserialize, Serialize};
+
+use super::hollow_sphere::{flatness, SheetSpec};
+use super::packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
+use crate::dem::{
+    ContactTable, ContactVariant, DemSettings, DemWorld, KinematicSphere, MaterialSpec, Particles,
+    Vec3,
+};
+use crate::error::{check_positive, check_range, ConfigError};
+use crate::grip::{
+    run_analytic, AnalyticGripper, Fidelity, GripCycle, GripProcessSpec, GripResult, GripSample,
+    Measurement, Phase,
+};
+use crate::membrane::{EvacuatedSide, Membrane, MembraneSpec};
+
+/// Restitution and friction of the membrane's triangles (its stiffness is the grain's).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSpec {
+    pub restitution: f64,
+    pub friction: f64,
+}
+
+/// The settling of the granulate into the bag under gravity.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SettleRestSpec {
+    /// Root-mean-square sphere speed below which the fill counts as settled, m/s.
+    pub rest_speed: f64,
+    /// How long it must stay below, s.
+    pub window: f64,
+    /// Shortest settling, s (the fill starts at rest: it must first move).
+    pub min_time: f64,
+    /// Pressure difference compacting the frictionless fill in the consolidation, Pa.
+    pub consolidation_pressure: f64,
+    /// Longest settling, s.
+    pub max_time: f64,
+}
+
+/// The gripping scene as plain data (the `gripper` block of a parameter file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperSpec {
+    /// Seed of the packing.
+    pub seed: u64,
+    /// Granulate sphere radius, m.
+    pub particle_radius: f64,
+    /// Bag (membrane vertex) radius, m.
+    pub bag_radius: f64,
+    /// Polar angle of the pinned cap around the top pole, degrees. Valid: [0, 90).
+    pub mount_angle: f64,
+    /// Fraction of the bag's dense packing kept, lowest spheres first. Valid: (0, 1].
+    pub fill_fraction: f64,
+    /// Granulate material.
+    pub grain: MaterialSpec,
+    /// Restitution and friction of the membrane surface.
+    pub membrane_surface: SurfaceSpec,
+    /// The membrane sheet.
+    pub membrane: SheetSpec,
+    /// Object material (the paper's Table 2).
+    pub object: MaterialSpec,
+    /// Object radius, m.
+    pub object_radius: f64,
+    /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
+    pub bulk_poisson_ratio: f64,
+    /// Time step, s; `null`: the default fraction of the critical step.
+    #[serde(default)]
+    pub time_step: Option<f64>,
+    /// Neighbour-list skin, m.
+    pub neighbor_skin: f64,
+    /// Largest valid overlap / radius.
+    pub max_overlap_ratio: f64,
+    /// Settling of the fill.
+    pub settle: SettleRestSpec,
+    /// Period of the process updates and of the signal samples, s.
+    pub control_period: f64,
+    /// The grip process.
+    pub process: GripProcessSpec,
+}
+
+/// Why a run could not start.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GripperError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    Packing(#[from] PackingError),
+}
+
+/// Solid fraction of a full bag's fill (a dense random packing against a wall: the bulk's 0.64
+/// less the looser layer at the membrane).
+pub const FULL_BAG_SOLID_FRACTION: f64 = 0.6;
+
+/// Viscous drag rate on spheres and vertices while the fill settles, 1/s.
+const SETTLE_DRAG: f64 = 40.0;
+
+/// The membrane material's id, and the object's, in the scene's contact table.
+const GRAIN: u16 = 0;
+const MEMBRANE: u16 = 1;
+const OBJECT: u16 = 2;
+
+impl GripperSpec {
+    /// Reads the `gripper` block of a parameter file and validates it.
+    pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
+        let value = super::read_scene_block(path, "gripper")?;
+        let spec: GripperSpec =
+            serde_yaml_ng::from_value(value).map_err(|e| ConfigError::Parse {
+                path: path.display().to_string(),
+                message: format!("gripper: {e}"),
+            })?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let r = check_positive("gripper.particle_radius", self.particle_radius)?;
+        let big_r = check_positive("gripper.bag_radius", self.bag_radius)?;
+        if big_r < 5.0 * r {
+            return Err(ConfigError::OutOfDerivedRange {
+                field: "gripper.bag_radius".into(),
+                value: big_r,
+                valid: format!("[{}, inf) m (at least 5 particle radii)", 5.0 * r),
+            });
+        }
+        check_range(
+            "gripper.mount_angle",
+            self.mount_angle,
+            0.0,
+            false,
+            90.0,
+            true,
+            "[0, 90) degrees",
+        )?;
+        check_range(
+            "gripper.fill_fraction",
+            self.fill_fraction,
+            0.0,
+            true,
+            1.0,
+            false,
+            "(0, 1]",
+        )?;
+        self.grain.validate("gripper.grain")?;
+        self.object.validate("gripper.object")?;
+        self.membrane_material()?;
+        let ro = check_positive("gripper.object_radius", self.object_radius)?;
+        if ro >= big_r {
+            return Err(ConfigError::OutOfDerivedRange {
+                field: "gripper.object_radius".into(),
+                value: ro,
+                valid: format!("(0, {big_r}) m (smaller than the bag)"),
+            });
+        }
+        self.analytic().validate("gripper")?;
+        if let Some(dt) = self.time_step {
+            check_positive("gripper.time_step", dt)?;
+        }
+        check_positive("gripper.neighbor_skin", self.neighbor_skin)?;
+        check_positive("gripper.max_overlap_ratio", self.max_overlap_ratio)?;
+        check_positive("gripper.settle.rest_speed", self.settle.rest_speed)?;
+        check_positive("gripper.settle.window", self.settle.window)?;
+        check_positive("gripper.settle.max_time", self.settle.max_time)?;
+        if !(self.settle.min_time >= 0.0 && self.settle.min_time <= self.settle.max_time) {
+            return Err(ConfigError::OutOfDerivedRange {
+                field: "gripper.settle.min_time".into(),
+                value: self.settle.min_time,
+                valid: format!("[0, {}] s (at most settle.max_time)", self.settle.max_time),
+            });
+        }
+        check_range(
+            "gripper.settle.consolidation_pressure",
+            self.settle.consolidation_pressure,
+            0.0,
+            false,
+            1e5,
+            true,
+            "[0, 1e5) Pa",
+        )?;
+        check_range(
+            "gripper.control_period",
+            self.control_period,
+            0.0,
+            true,
+            0.01,
+            false,
+            "(0, 0.01] s",
+        )?;
+        self.process.validate("gripper.process", big_r)?;
+        Membrane::new(&self.membrane_spec(), MEMBRANE, "gripper.membrane")?;
+        Ok(())
+    }
+
+    /// The spec at a fidelity level: `full` is the spec as written; `coarse` doubles the
+    /// particle radius (8x fewer spheres) and uses membrane level 2 (320 triangles, edges still
+    /// longer than a particle radius); `analytic` needs no change.
+    pub fn at_fidelity(&self, fidelity: Fidelity) -> GripperSpec {
+        let mut s = self.clone();
+        if fidelity == Fidelity::Coarse {
+            s.particle_radius *= 2.0;
+            s.membrane.level = s.membrane.level.min(2);
+            s.neighbor_skin *= 2.0;
+        }
+        s
+    }
+
+    /// The continuum model of this scene: object in a hemispherical shell out to the bag radius,
+    /// the object-membrane friction.
+    pub fn analytic(&self) -> AnalyticGripper {
+        AnalyticGripper {
+            object_radius: self.object_radius,
+            gripper_radius: self.bag_radius,
+            bulk_poisson_ratio: self.bulk_poisson_ratio,
+            friction: self.object.friction.min(self.membrane_surface.friction),
+        }
+    }
+
+    fn membrane_material(&self) -> Result<crate::dem::Material, ConfigError> {
+        MaterialSpec {
+            restitution: self.membrane_surface.restitution,
+            friction: self.membrane_surface.friction,
+            ..self.grain
+        }
+        .validate("gripper.membrane_surface")
+    }
+
+    fn membrane_spec(&self) -> MembraneSpec {
+        let m = &self.membrane;
+        MembraneSpec {
+            center: [0.0; 3],
+            radius: self.bag_radius,
+            level: m.level,
+            thickness: m.thickness,
+            youngs_modulus: m.youngs_modulus,
+            poisson_ratio: m.poisson_ratio,
+            density: m.density,
+            spring_damping_ratio: m.spring_damping_ratio,
+            bending_scale: m.bending_scale,
+            evacuated_side: EvacuatedSide::Inside,
+            material: "membrane".into(),
+        }
+    }
+
+    /// The fill: the [`FULL_BAG_SOLID_FRACTION`] x bag volume worth of spheres closest to the
+    /// centre of a larger dense ball packing ([`pack_shell`], seeded), of which the lowest
+    /// `fill_fraction` is kept. The outermost spheres reach a little beyond the bag; the run
+    /// pre-stretches the membrane to clear them and lets the fill consolidate (see
+    /// [`GripperSpec::run`]). Depends on the geometry and seed only, so a sweep over materials
+    /// packs once.
+    pub fn pack(&self) -> Result<Packing, GripperError> {
+        self.validate()?;
+        let inside = self.bag_radius * flatness(self.membrane.level);
+        let v_p = 4.0 / 3.0 * std::f64::consts::PI * self.particle_radius.powi(3);
+        let v_bag = 4.0 / 3.0 * std::f64::consts::PI * inside.powi(3);
+        let n_full = (FULL_BAG_SOLID_FRACTION * v_bag / v_p).round() as usize;
+        let mut packing = pack_shell(&ShellPackingSpec {
+            center: [0.0; 3],
+            inner_radius: 0.0,
+            outer_radius: inside * 1.15,
+            particle_radius: self.particle_radius,
+            seed: self.seed,
+        })?;
+        packing
+            .positions
+            .sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+        packing.positions.truncate(n_full);
+        packing.positions.sort_by(|a, b| a.z.total_cmp(&b.z));
+        let keep = ((self.fill_fraction * packing.positions.len() as f64).round() as usize).max(1);
+        packing.positions.truncate(keep);
+        packing.volume_fraction = keep as f64 * v_p / v_bag;
+        Ok(packing)
+    }
+
+    /// Runs one grip cycle at `fidelity` (packing first at the DEM levels).
+    pub fn grip(
+        &self,
+        fidelity: Fidelity,
+        threads: usize,
+        progress: &mut dyn FnMut(f64, Phase),
+    ) -> Result<GripResult, GripperError> {
+        if fidelity == Fidelity::Analytic {
+            self.validate()?;
+            return Ok(run_analytic(&self.analytic(), &self.process)?);
+        }
+        let spec = self.at_fidelity(fidelity);
+        let packing = spec.pack()?;
+        let mut r = spec.run(&packing, threads, progress)?;
+        r.fidelity = fidelity;
+        Ok(r)
+    }
+
+    /// Runs the DEM grip cycle from `packing` (made by [`GripperSpec::pack`] of this spec):
+    /// settling, then the process. `progress(time_s, phase)` is called every control period.
+    pub fn run(
+        &self,
+        packing: &Packing,
+        threads: usize,
+        progress: &mut dyn FnMut(f64, Phase),
+    ) -> Result<GripResult, GripperError> {
+        self.validate()?;
+        let grain = self.grain.validate("gripper.grain")?;
+        let table = ContactTable::new(
+            vec![
+                grain,
+                self.membrane_material()?,
+                self.object.validate("gripper.object")?,
+            ],
+            &[],
+            ContactVariant::default(),
+        );
+        let mut particles = Particles::default();
+        for x in &packing.positions {
+            particles.push(*x, self.particle_radius, grain.density, GRAIN);
+        }
+        let mut bag = Membrane::new(&self.membrane_spec(), MEMBRANE, "gripper.membrane")?;
+        // Pre-stretch so the triangles clear every sphere of the fill.
+        let reach = packing
+            .positions
+            .iter()
+            .map(|x| x.norm() + self.particle_radius)
+            .fold(0.0, f64::max);
+        let inside = self.bag_radius * flatness(self.membrane.level) * (1.0 - 1e-4);
+        let stretch = (reach / inside).max(1.0);
+        bag.stretch(&Vec3::zeros(), stretch)?;
+        let cos_mount = self.mount_angle.to_radians().cos();
+        let pinned: Vec<usize> = (0..bag.positions().len())
+            .filter(|&v| {
+                bag.positions()[v].z >= self.bag_radius * stretch * cos_mount * (1.0 - 1e-9)
+            })
+            .collect();
+        bag.pin(&pinned)?;
+        // The object waits far below during the settling; it is placed after.
+        let parked = Vec3::new(0.0, 0.0, -3.0 * self.bag_radius - self.object_radius);
+        let object = KinematicSphere {
+            center: parked,
+            velocity: Vec3::zeros(),
+            radius: self.object_radius,
+            material: OBJECT,
+        };
+        let settings = DemSettings {
+            time_step: self.time_step,
+            skin: self.neighbor_skin,
+            max_overlap_ratio: self.max_overlap_ratio,
+            threads,
+            ..DemSettings::default()
+        };
+        // Consolidation: frictionless spheres and membrane under gravity and the pre-stretched
+        // membrane's tension, so the fill packs densely against the membrane; then the real
+        // contact table and a second settling with friction.
+        let frictionless = |m: crate::dem::Material| crate::dem::Material { friction: 0.0, ..m };
+        let loose = ContactTable::new(
+            vec![
+                frictionless(grain),
+                frictionless(self.membrane_material()?),
+                self.object.validate("gripper.object")?,
+            ],
+            &[],
+            ContactVariant::default(),
+        );
+        let mut world = DemWorld::with_boundaries(
+            particles,
+            vec![],
+            vec![bag],
+            vec![object],
+            loose,
+            settings.clone(),
+        )?;
+        let mut failure = self
+            .settle(&mut world, self.settle.consolidation_pressure, progress)
+            .err();
+        let mut particles = Particles::default();
+        for x in &world.particles().position {
+            particles.push(*x, self.particle_radius, grain.density, GRAIN);
+        }
+        let mut bag = world.membranes()[0].clone();
+        bag.velocity.fill(Vec3::zeros());
+        let mut world =
+            DemWorld::with_boundaries(particles, vec![], vec![bag], vec![object], table, settings)?;
+        let dt = world.time_step();
+        if failure.is_none() {
+            failure = self.settle(&mut world, 0.0, progress).err();
+        }
+
+        // Place the object below the settled bag and start the process.
+        let lowest = world.membranes()[0]
+            .positions()
+            .iter()
+            .map(|x| x.z)
+            .fold(f64::INFINITY, f64::min);
+        let start = Vec3::new(
+            0.0,
+            0.0,
+            lowest - self.process.approach_gap - self.object_radius,
+        );
+        world.set_object_center(0, start)?;
+        let steps_per_period = ((self.control_period / dt).round() as u64).max(1);
+        let period = steps_per_period as f64 * dt;
+        let mut cycle = GripCycle::new(self.process, world.time());
+        let mut signal = Vec::new();
+        let mut force_z = 0.0;
+        let mut in_contact = false;
+        let mut dp = -self.process.fluidize_overpressure;
+        while failure.is_none() && cycle.phase() != Phase::Done {
+            let m = Measurement {
+                time: world.time(),
+                stage_position: world.objects()[0].center.z,
+                force_z,
+                in_contact,
+            };
+            let c = cycle.update(&m, period);
+            signal.push(GripSample {
+                time: m.time,
+                force_z,
+                stage_position: m.stage_position,
+                pressure_difference: dp,
+                phase: cycle.phase(),
+                bag_volume: world.membranes()[0].volume(),
+            });
+            if cycle.phase() == Phase::Done {
+                break;
+            }
+            dp = c.pressure_difference;
+            world.set_pressure_difference(0, dp)?;
+            world.set_object_velocity(0, Vec3::new(0.0, 0.0, c.stage_velocity))?;
+            let mut sum = 0.0;
+            in_contact = false;
+            for _ in 0..steps_per_period {
+                if let Err(e) = world.step() {
+                    failure = Some(e.to_string());
+                    break;
+                }
+                let load = world.object_loads()[0];
+                sum -= load.force.z;
+                in_contact |= load.contacts > 0;
+            }
+            force_z = sum / steps_per_period as f64;
+            progress(world.time(), cycle.phase());
+        }
+        let (relaxation_settled, evacuation_settled) = cycle.settled();
+        let d = world.diagnostics();
+        Ok(GripResult {
+            fidelity: Fidelity::Full,
+            holding_force: cycle.holding_force(),
+            continuum_holding_force: self.analytic().holding_force(self.process.vacuum_pressure),
+            lifting_force_before_pull: cycle.lifting_force_before_pull(),
+            released: cycle.released(),
+            phases: cycle.boundaries().to_vec(),
+            contact_established: cycle.contact_established(),
+            contact_lost: cycle.contact_lost(),
+            relaxation_settled,
+            evacuation_settled,
+            signal,
+            end_time: world.time(),
+            steps: world.step_count(),
+            time_step: dt,
+            particles: world.particles().len(),
+            peak_overlap_ratio: d.peak_overlap_ratio,
+            invalid_overlap: d.invalid_overlap.is_some(),
+            self_intersection: d.self_intersection.is_some(),
+            failure,
+        })
+    }
+
+    /// Settles the fill under gravity at ambient pressure (see the module documentation).
+    fn settle(
+        &self,
+        world: &mut DemWorld,
+        pressure_difference: f64,
+        progress: &mut dyn FnMut(f64, Phase),
+    ) -> Result<(), String> {
+        world
+            .set_pressure_difference(0, pressure_difference)
+            .map_err(|e| e.to_string())?;
+        let dt = world.time_step();
+        let chunk = ((self.settle.window / dt / 20.0).ceil() as u64).max(1);
+        let m = world.particles().mass.iter().sum::<f64>();
+        let mut quiet_since = None;
+        while world.time() < self.settle.max_time {
+            world.run(chunk).map_err(|e| e.to_string())?;
+            // Drag on spheres and vertices while settling only (a numerical device, as in the
+            // packing: the bag's slow breathing mode would otherwise ring for seconds).
+            let keep = (-SETTLE_DRAG * chunk as f64 * dt).exp();
+            for i in 0..world.particles().len() {
+                let p = world.particles();
+                let (v, w) = (p.velocity[i] * keep, p.angular_velocity[i] * keep);
+                world.set_velocity(i, v, w).map_err(|e| e.to_string())?;
+            }
+            for v in 0..world.membranes()[0].positions().len() {
+                let u = world.membranes()[0].velocities()[v] * keep;
+                world
+                    .set_vertex_velocity(0, v, u)
+                    .map_err(|e| e.to_string())?;
+            }
+            progress(world.time(), Phase::Fluidize);
+            let rms = (2.0 * world.particles().translational_energy() / m).sqrt();
+            let t = world.time();
+            match (rms < self.settle.rest_speed, quiet_since) {
+                (true, None) => quiet_since = Some(t),
+                (false, _) => quiet_since = None,
+                _ => {}
+            }
+            if t >= self.settle.min_time && quiet_since.is_some_and(|s| t - s >= self.settle.window)
+            {
+                break;
+            }
+        }
+        Ok(())
+    }
+}

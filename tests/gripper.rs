@@ -1,0 +1,148 @@
+//! The gripping scene and the grip process (paper sections 2 and 3.2): a coarse DEM cycle end to
+//! end, the analytic fidelity against Eq. 8, and the refusal of bad process parameters.
+
+use std::path::Path;
+use std::time::Instant;
+
+use sim_core::continuum::{counterpressure, holding_force, CRITICAL_FRICTION};
+use sim_core::grip::{Fidelity, Phase};
+use sim_core::scene::GripperSpec;
+
+fn scene(name: &str) -> GripperSpec {
+    GripperSpec::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../params")
+            .join(name),
+    )
+    .expect("gripper scene loads")
+}
+
+#[test]
+fn bad_process_parameters_are_refused_before_anything_runs() {
+    type Break = fn(&mut GripperSpec);
+    let cases: [(&str, Break); 4] = [
+        // Deeper than the bag (r = 0.04 m).
+        ("gripper.process.indentation_depth", |s| {
+            s.process.indentation_depth = 0.05
+        }),
+        ("gripper.process.immersion_speed", |s| {
+            s.process.immersion_speed = -0.01
+        }),
+        ("gripper.process.pull_speed", |s| {
+            s.process.pull_speed = f64::INFINITY
+        }),
+        // Shorter than approach gap + indentation: the object could not be released.
+        ("gripper.process.pull_distance", |s| {
+            s.process.pull_distance = 0.01
+        }),
+    ];
+    for (field, break_it) in cases {
+        let mut spec = scene("gripper_eps.yaml");
+        break_it(&mut spec);
+        let started = Instant::now();
+        let err = spec
+            .grip(Fidelity::Coarse, 1, &mut |_, _| {
+                panic!("the run must not start")
+            })
+            .expect_err("refused");
+        let msg = err.to_string();
+        println!("{field}: {msg} ({:.3} s)", started.elapsed().as_secs_f64());
+        assert!(msg.contains(field), "{msg}");
+        assert!(msg.contains("valid range"), "{msg}");
+        // Refused at validation: no packing, no stepping.
+        assert!(started.elapsed().as_secs_f64() < 1.0);
+        let err = spec
+            .grip(Fidelity::Analytic, 1, &mut |_, _| {})
+            .expect_err("refused");
+        assert!(err.to_string().contains(field));
+    }
+}
+
+#[test]
+fn analytic_fidelity_gives_eq_8_above_the_critical_friction_and_nothing_below() {
+    let base = scene("gripper_eps.yaml");
+    for mu in [
+        0.3,
+        CRITICAL_FRICTION * 0.999,
+        CRITICAL_FRICTION * 1.001,
+        1.16,
+    ] {
+        let mut spec = base.clone();
+        spec.membrane_surface.friction = mu;
+        let r = spec.grip(Fidelity::Analytic, 1, &mut |_, _| {}).unwrap();
+        let phases: Vec<Phase> = r.phases.iter().map(|b| b.phase).collect();
+        assert_eq!(phases, Phase::ALL.to_vec());
+        assert!(r.valid());
+        let p_c = counterpressure(
+            spec.bag_radius / spec.object_radius,
+            spec.bulk_poisson_ratio,
+            spec.process.vacuum_pressure,
+        );
+        let eq8 = holding_force(spec.object_radius, p_c, mu);
+        println!(
+            "mu {mu:.4}: holding {:.6} N, Eq. 8 {eq8:.6} N (p_c {p_c:.1} Pa)",
+            r.holding_force
+        );
+        if mu < CRITICAL_FRICTION {
+            assert!(eq8 < 0.0);
+            assert_eq!(r.holding_force, 0.0);
+        } else {
+            assert!(eq8 > 0.0);
+            assert!((r.holding_force - eq8).abs() <= 1e-3 * eq8);
+        }
+    }
+}
+
+#[test]
+fn a_coarse_soft_grip_runs_every_phase_in_order() {
+    let spec = scene("gripper_eps.yaml");
+    let started = Instant::now();
+    let r = spec.grip(Fidelity::Coarse, 2, &mut |_, _| {}).unwrap();
+    let wall = started.elapsed().as_secs_f64();
+    let volume_at = |phase: Phase| {
+        r.signal
+            .iter()
+            .find(|s| s.phase == phase)
+            .map_or(f64::NAN, |s| s.bag_volume)
+    };
+    println!(
+        "coarse soft grip: {} spheres, {} steps, {wall:.1} s; phases {:?}",
+        r.particles, r.steps, r.phases
+    );
+    println!(
+        "holding {:.4} N (continuum {:.3} N), lifting before pull {:.4} N, contact {:?} -> {:?}, \
+         bag volume {:.4e} -> {:.4e} m^3 over the evacuation, peak overlap {:.3}, failure {:?}",
+        r.holding_force,
+        r.continuum_holding_force,
+        r.lifting_force_before_pull,
+        r.contact_established,
+        r.contact_lost,
+        volume_at(Phase::Evacuation),
+        volume_at(Phase::Pull),
+        r.peak_overlap_ratio,
+        r.failure
+    );
+    assert!(r.failure.is_none());
+    assert!(!r.self_intersection);
+    let phases: Vec<Phase> = r.phases.iter().map(|b| b.phase).collect();
+    assert_eq!(phases, Phase::ALL.to_vec());
+    assert!(r.phases.windows(2).all(|w| w[0].time < w[1].time));
+    // Contact is established while pushing in, and lost again by the end.
+    let established = r.contact_established.expect("contact established");
+    let immersion = r.phase_start(Phase::Immersion).unwrap();
+    let relaxation = r.phase_start(Phase::Relaxation).unwrap();
+    assert!(established >= immersion && established < relaxation);
+    let lost = r.contact_lost.expect("contact lost");
+    assert!(lost > established && r.released);
+    // The object was pushed in: the load cell read a compressive force in the immersion.
+    let pushed = r
+        .signal
+        .iter()
+        .filter(|s| s.phase == Phase::Immersion)
+        .map(|s| s.force_z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(pushed > 0.1, "largest immersion force {pushed} N");
+    // The vacuum shrinks the soft fill.
+    assert!(volume_at(Phase::Pull) < 0.95 * volume_at(Phase::Evacuation));
+    assert!(r.holding_force.is_finite() && r.holding_force >= 0.0);
+}
