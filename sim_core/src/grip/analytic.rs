@@ -130,28 +130,13 @@ pub fn run_analytic(
         time += dt;
         command = Some(c);
     }
-    let (relaxation_settled, evacuation_settled) = cycle.settled();
-    Ok(GripResult {
-        fidelity: Fidelity::Analytic,
-        holding_force: cycle.holding_force(),
-        continuum_holding_force: gripper.holding_force(process.vacuum_pressure),
-        lifting_force_before_pull: cycle.lifting_force_before_pull(),
-        released: cycle.released(),
-        phases: cycle.boundaries().to_vec(),
-        contact_established: cycle.contact_established(),
-        contact_lost: cycle.contact_lost(),
-        relaxation_settled,
-        evacuation_settled,
+    Ok(GripResult::from_cycle(
+        Fidelity::Analytic,
+        &cycle,
+        gripper.holding_force(process.vacuum_pressure),
         signal,
-        end_time: time,
-        steps: 0,
-        time_step: 0.0,
-        particles: 0,
-        peak_overlap_ratio: 0.0,
-        invalid_overlap: false,
-        self_intersection: false,
-        failure: None,
-    })
+        time,
+    ))
 }
 
 #[cfg(test)]

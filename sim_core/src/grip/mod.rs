@@ -112,6 +112,40 @@ pub struct GripResult {
 }
 
 impl GripResult {
+    /// The result of a finished `cycle`: its holding force, phases, contacts and settle flags,
+    /// with the continuum value, the signal and the end time; the DEM fields (steps, particles,
+    /// detector flags) empty, for the caller to fill.
+    pub fn from_cycle(
+        fidelity: Fidelity,
+        cycle: &GripCycle,
+        continuum_holding_force: f64,
+        signal: Vec<GripSample>,
+        end_time: f64,
+    ) -> Self {
+        let (relaxation_settled, evacuation_settled) = cycle.settled();
+        GripResult {
+            fidelity,
+            holding_force: cycle.holding_force(),
+            continuum_holding_force,
+            lifting_force_before_pull: cycle.lifting_force_before_pull(),
+            released: cycle.released(),
+            phases: cycle.boundaries().to_vec(),
+            contact_established: cycle.contact_established(),
+            contact_lost: cycle.contact_lost(),
+            relaxation_settled,
+            evacuation_settled,
+            signal,
+            end_time,
+            steps: 0,
+            time_step: 0.0,
+            particles: 0,
+            peak_overlap_ratio: 0.0,
+            invalid_overlap: false,
+            self_intersection: false,
+            failure: None,
+        }
+    }
+
     /// The cycle completed (done reached, object released) with no failure and no invalid-regime
     /// flag.
     pub fn valid(&self) -> bool {

@@ -106,12 +106,7 @@ pub struct BoxScene {
 impl BoxScene {
     /// Loads and validates the `box_scene` block of the parameter file at `path`.
     pub fn load(path: &Path) -> Result<BoxScene, ConfigError> {
-        let block = super::read_scene_block(path, "box_scene")?;
-        let spec: BoxSceneSpec =
-            serde_yaml_ng::from_value(block).map_err(|e| ConfigError::Parse {
-                path: path.display().to_string(),
-                message: format!("box_scene: {e}"),
-            })?;
+        let spec: BoxSceneSpec = super::load_scene_block(path, "box_scene")?;
         let dir = path.parent().unwrap_or(Path::new("."));
         spec.validate(dir)
     }

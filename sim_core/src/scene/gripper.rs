@@ -128,12 +128,7 @@ const OBJECT: u16 = 2;
 impl GripperSpec {
     /// Reads the `gripper` block of a parameter file and validates it.
     pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
-        let value = super::read_scene_block(path, "gripper")?;
-        let spec: GripperSpec =
-            serde_yaml_ng::from_value(value).map_err(|e| ConfigError::Parse {
-                path: path.display().to_string(),
-                message: format!("gripper: {e}"),
-            })?;
+        let spec: GripperSpec = super::load_scene_block(path, "gripper")?;
         spec.validate()?;
         Ok(spec)
     }
@@ -462,21 +457,8 @@ impl GripperSpec {
             force_z = sum / steps_per_period as f64;
             progress(world.time(), cycle.phase());
         }
-        let (relaxation_settled, evacuation_settled) = cycle.settled();
         let d = world.diagnostics();
         Ok(GripResult {
-            fidelity: Fidelity::Full,
-            holding_force: cycle.holding_force(),
-            continuum_holding_force: self.analytic().holding_force(self.process.vacuum_pressure),
-            lifting_force_before_pull: cycle.lifting_force_before_pull(),
-            released: cycle.released(),
-            phases: cycle.boundaries().to_vec(),
-            contact_established: cycle.contact_established(),
-            contact_lost: cycle.contact_lost(),
-            relaxation_settled,
-            evacuation_settled,
-            signal,
-            end_time: world.time(),
             steps: world.step_count(),
             time_step: dt,
             particles: world.particles().len(),
@@ -484,6 +466,13 @@ impl GripperSpec {
             invalid_overlap: d.invalid_overlap.is_some(),
             self_intersection: d.self_intersection.is_some(),
             failure,
+            ..GripResult::from_cycle(
+                Fidelity::Full,
+                &cycle,
+                self.analytic().holding_force(self.process.vacuum_pressure),
+                signal,
+                world.time(),
+            )
         })
     }
 

@@ -147,12 +147,7 @@ pub enum HollowSphereError {
 impl HollowSphereSpec {
     /// Reads the `hollow_sphere` block of a parameter file and validates it.
     pub fn load(path: &std::path::Path) -> Result<Self, ConfigError> {
-        let value = super::read_scene_block(path, "hollow_sphere")?;
-        let spec: HollowSphereSpec =
-            serde_yaml_ng::from_value(value).map_err(|e| ConfigError::Parse {
-                path: path.display().to_string(),
-                message: format!("hollow_sphere: {e}"),
-            })?;
+        let spec: HollowSphereSpec = super::load_scene_block(path, "hollow_sphere")?;
         spec.validate()?;
         Ok(spec)
     }

@@ -43,6 +43,19 @@ pub fn read_scene_block(path: &Path, block: &str) -> Result<serde_yaml_ng::Value
     })
 }
 
+/// Reads scene block `block` of a parameter file ([`read_scene_block`]) into `T`; a field that
+/// does not parse is an error naming the block.
+pub fn load_scene_block<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    block: &str,
+) -> Result<T, ConfigError> {
+    let value = read_scene_block(path, block)?;
+    serde_yaml_ng::from_value(value).map_err(|e| ConfigError::Parse {
+        path: path.display().to_string(),
+        message: format!("{block}: {e}"),
+    })
+}
+
 /// Parses a CSV file of `x_m,y_m,z_m` rows (one header line) into positions, m.
 pub fn read_positions_csv(path: &Path) -> Result<Vec<[f64; 3]>, ConfigError> {
     let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {

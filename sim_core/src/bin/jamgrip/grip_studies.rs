@@ -270,13 +270,7 @@ fn draw_signal(
             colour.filled(),
         )))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()?;
+    super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     Ok(())
 }
 
@@ -509,13 +503,7 @@ pub fn repeatability(
             colour.stroke_width(2),
         ))?;
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()?;
+    super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present()?;
     println!("csv: {}", out.join("data.csv").display());
     println!("plot: {}", png.display());
@@ -664,10 +652,7 @@ pub fn holding_force_sweep(
         let (l0, l1) = (6.0f64, 10.3f64);
         chart
             .draw_series(LineSeries::new(
-                (0..200).map(|k| {
-                    let e = 10f64.powf(l0 + (l1 - l0) * k as f64 / 199.0);
-                    (e, (a / e + b).clamp(0.0, top))
-                }),
+                super::studies::hyperbola_curve(a, b, l0, l1, top),
                 RGBColor(120, 120, 120).stroke_width(2),
             ))?
             .label(format!("fit F = {a:.3e} / E + {b:.3}"))
@@ -689,13 +674,7 @@ pub fn holding_force_sweep(
         )?
         .label("flagged: overlap beyond the valid range, failure or not released")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()?;
+    super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     root.present()?;
     println!("csv: {}", out.join("data.csv").display());
     println!("plot: {}", png.display());

@@ -162,6 +162,38 @@ pub fn counterpressure_map(out: &Path, resolution: usize) -> Res {
     Ok(())
 }
 
+/// Draws the series legend in the studies' common style at `position`, labels at `size` px.
+pub(crate) fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> Res
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.9))
+        .border_style(BLACK)
+        .label_font(("sans-serif", size))
+        .draw()?;
+    Ok(())
+}
+
+/// 200 points of the fitted hyperbola `a / E + b` for E log spaced over `[10^l0, 10^l1]`, clamped
+/// to `[0, top]`.
+pub(crate) fn hyperbola_curve(a: f64, b: f64, l0: f64, l1: f64, top: f64) -> Vec<(f64, f64)> {
+    (0..200)
+        .map(|k| {
+            let e = 10f64.powf(l0 + (l1 - l0) * k as f64 / 199.0);
+            (e, (a / e + b).clamp(0.0, top))
+        })
+        .collect()
+}
+
 /// Least-squares fit of `p = a / E + b`; returns `(a, b)`.
 pub fn fit_hyperbola(points: &[(f64, f64)]) -> Option<(f64, f64)> {
     let n = points.len() as f64;
@@ -378,10 +410,7 @@ pub fn hollow_sphere(
         let (l0, l1) = (e_lo.log10(), 2e10f64.log10());
         chart
             .draw_series(LineSeries::new(
-                (0..200).map(|k| {
-                    let e = 10f64.powf(l0 + (l1 - l0) * k as f64 / 199.0);
-                    (e, (a / e + b).clamp(0.0, p_max))
-                }),
+                hyperbola_curve(a, b, l0, l1, p_max),
                 RGBColor(120, 120, 120).stroke_width(2),
             ))?
             .label(format!("fit p = {a:.3e} / E + {b:.1}"))
@@ -405,13 +434,7 @@ pub fn hollow_sphere(
         )?
         .label("flagged: overlap beyond the valid range, or not at rest")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerLeft)
-        .background_style(WHITE.mix(0.9))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 15))
-        .draw()?;
+    draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 15)?;
     root.present()?;
     println!("csv: {}", out.join("data.csv").display());
     println!("plot: {}", png.display());
