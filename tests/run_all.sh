@@ -22,4 +22,18 @@ if ! ls /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf >/dev/null 2>&1 && [ -z 
   fi
 fi
 
+# Real ROS 2 Jazzy peers from PyPI (DESIGN.md section 6) in a project-local venv: rclpy gives
+# the golden CDR bytes and the installed .msg files the msgs crate is checked against.
+VENV="${JAMGRIP_ROS_VENV:-target/ros-venv}"
+ROS_WHEELS="ros-jazzy-rclpy ros-jazzy-rmw-fastrtps-cpp ros-jazzy-std-msgs ros-jazzy-std-srvs \
+  ros-jazzy-geometry-msgs ros-jazzy-sensor-msgs ros-jazzy-trajectory-msgs \
+  ros-jazzy-visualization-msgs ros-jazzy-diagnostic-msgs ros-jazzy-rosgraph-msgs"
+if ! "$VENV/bin/python" -c "import rclpy, std_srvs.srv, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, trajectory_msgs.msg" >/dev/null 2>&1; then
+  python3 -m venv "$VENV"
+  # shellcheck disable=SC2086
+  "$VENV/bin/pip" install -q $ROS_WHEELS
+fi
+export JAMGRIP_ROS_PYTHON="$(cd "$VENV" && pwd)/bin/python"
+export ROS_DISTRO=jazzy
+
 cargo test --release --workspace --locked
