@@ -39,6 +39,7 @@ gripper_sim:
         friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
         density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
       object_radius: 0.01             # m, Table 2
+      suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
       time_step: null                 # default: 0.1 x the critical step
       neighbor_skin: 0.0004           # m

@@ -146,6 +146,10 @@ pub struct Membrane {
     pub(crate) vertex_triangles: Vec<Vec<u32>>,
     pub(crate) tracked: Vec<TrackedPair>,
     pub(crate) self_intersection: Option<SelfIntersection>,
+    /// Triangles an object touched in the current step (set by the world's contact pass).
+    pub(crate) sealed: Vec<bool>,
+    /// No pressure load on triangles an object touches (an air-tight contact: suction).
+    pub(crate) seal_object_contacts: bool,
 }
 
 impl Membrane {
@@ -261,6 +265,8 @@ impl Membrane {
             vertex_triangles,
             tracked: Vec::new(),
             self_intersection: None,
+            sealed: Vec::new(),
+            seal_object_contacts: false,
         }
     }
 
@@ -367,6 +373,14 @@ impl Membrane {
             *x = center + (*x - center) * factor;
         }
         Ok(())
+    }
+
+    /// With `true`, the pressure difference does not load triangles a kinematic object touches:
+    /// the contact is air-tight, so the object is sucked on (the paper's roughened object lets
+    /// the air in instead: `false`, the default, loads every triangle).
+    pub fn set_sealed_object_contacts(&mut self, sealed: bool) {
+        self.seal_object_contacts = sealed;
+        self.sealed = vec![false; self.triangles.len()];
     }
 
     /// True for a vertex fixed by [`Membrane::pin`].
@@ -478,7 +492,10 @@ impl Membrane {
                 EvacuatedSide::Outside => 1.0,
             };
             let scale = sign * self.pressure_difference / 6.0;
-            for tri in &self.triangles {
+            for (t, tri) in self.triangles.iter().enumerate() {
+                if self.seal_object_contacts && self.sealed.get(t).copied().unwrap_or(false) {
+                    continue;
+                }
                 let [a, b, c] = tri.map(|i| i as usize);
                 let f = (x[b] - x[a]).cross(&(x[c] - x[a])) * scale;
                 force[a] += f;
@@ -626,6 +643,33 @@ mod tests {
         println!("net {total:?} N, inward {inward} N vs {expect} N");
         assert!(total.norm() < 1e-9 * expect);
         assert!((inward / expect - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_sealed_triangle_carries_no_pressure_load() {
+        let mut m = Membrane::new(&spec(), 0, "membrane").unwrap();
+        m.pressure_difference = 9e4;
+        m.add_internal_forces();
+        let open: Vec<Vec3> = m.force.clone();
+        m.set_sealed_object_contacts(true);
+        m.sealed[7] = true;
+        m.force.fill(Vec3::zeros());
+        m.add_internal_forces();
+        // The difference is exactly triangle 7's load dp A n, a third on each corner.
+        let [a, b, c] = m.corners(7);
+        let load = (b - a).cross(&(c - a)) * (-9e4 / 6.0);
+        for (v, (f_open, f_sealed)) in open.iter().zip(&m.force).enumerate() {
+            let expected = if m.triangles[7].contains(&(v as u32)) {
+                load
+            } else {
+                Vec3::zeros()
+            };
+            assert!((f_open - f_sealed - expected).norm() < 1e-12, "vertex {v}");
+        }
+        println!(
+            "sealed triangle 7: {:.4e} N per corner removed",
+            load.norm()
+        );
     }
 
     #[test]

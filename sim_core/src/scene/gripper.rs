@@ -87,6 +87,10 @@ pub struct GripperSpec {
     pub object: MaterialSpec,
     /// Object radius, m.
     pub object_radius: f64,
+    /// Air-tight object contact: no pressure load where the object touches the membrane
+    /// (suction). The paper roughens its object to exclude this: default `false`.
+    #[serde(default)]
+    pub suction: bool,
     /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
     pub bulk_poisson_ratio: f64,
     /// Time step, s; `null`: the default fraction of the critical step.
@@ -343,6 +347,7 @@ impl GripperSpec {
         let inside = self.bag_radius * flatness(self.membrane.level) * (1.0 - 1e-4);
         let stretch = (reach / inside).max(1.0);
         bag.stretch(&Vec3::zeros(), stretch)?;
+        bag.set_sealed_object_contacts(self.suction);
         let cos_mount = self.mount_angle.to_radians().cos();
         let pinned: Vec<usize> = (0..bag.positions().len())
             .filter(|&v| {

@@ -297,7 +297,13 @@ impl Boundaries {
         self.sphere_triangle_contacts(s, force, torque, table, dt, &mut stats);
         self.sphere_object_contacts(s, force, torque, table, dt, &mut stats);
         self.object_triangle_contacts(table, dt, &mut stats);
-        for m in &mut self.membranes {
+        for (mi, m) in self.membranes.iter_mut().enumerate() {
+            if m.seal_object_contacts {
+                let base = self.triangle_offset[mi];
+                for t in 0..m.triangles.len() {
+                    m.sealed[t] = self.object_triangle_touching.iter().any(|o| o[base + t]);
+                }
+            }
             m.add_internal_forces();
         }
         for (k, m) in self.membranes.iter_mut().enumerate() {
