@@ -146,6 +146,25 @@ pub(crate) fn check_range(
     }
 }
 
+/// `ok`, else [`ConfigError::OutOfDerivedRange`] for `field` = `value` with the range `valid()`
+/// computed from other fields.
+pub(crate) fn check_derived(
+    ok: bool,
+    field: &str,
+    value: f64,
+    valid: impl FnOnce() -> String,
+) -> Result<(), ConfigError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfDerivedRange {
+            field: field.to_string(),
+            value,
+            valid: valid(),
+        })
+    }
+}
+
 /// `index < len`, for addressing a sphere, membrane, vertex or object; `valid` names the range.
 pub(crate) fn check_index(
     field: &str,

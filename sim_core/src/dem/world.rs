@@ -736,29 +736,28 @@ impl DemWorld {
 
     /// Sets the prescribed velocity of kinematic sphere `k` (m/s, finite).
     pub fn set_object_velocity(&mut self, k: usize, v: Vec3) -> Result<(), ConfigError> {
-        crate::error::check_index(
-            "object",
-            k,
-            self.boundaries.objects.len(),
-            "[0, number of kinematic spheres)",
-        )?;
-        crate::error::check_finite3("object_velocity", v.into())?;
-        self.boundaries.objects[k].velocity = v;
+        self.object_mut(k, "object_velocity", v)?.velocity = v;
         Ok(())
     }
 
     /// Moves kinematic sphere `k` to `center` (m, finite) between steps, for placing it (its
     /// contacts are found by a full search every step, so no list needs rebuilding).
     pub fn set_object_center(&mut self, k: usize, center: Vec3) -> Result<(), ConfigError> {
-        crate::error::check_index(
-            "object",
-            k,
-            self.boundaries.objects.len(),
-            "[0, number of kinematic spheres)",
-        )?;
-        crate::error::check_finite3("object_center", center.into())?;
-        self.boundaries.objects[k].center = center;
+        self.object_mut(k, "object_center", center)?.center = center;
         Ok(())
+    }
+
+    /// Kinematic sphere `k`, after checking the index and that `value` (named `field`) is finite.
+    fn object_mut(
+        &mut self,
+        k: usize,
+        field: &str,
+        value: Vec3,
+    ) -> Result<&mut KinematicSphere, ConfigError> {
+        let n = self.boundaries.objects.len();
+        crate::error::check_index("object", k, n, "[0, number of kinematic spheres)")?;
+        crate::error::check_finite3(field, value.into())?;
+        Ok(&mut self.boundaries.objects[k])
     }
 
     /// Sets the velocity of vertex `v` of membrane `k` (m/s, finite).

@@ -92,13 +92,9 @@ impl SettleSpec {
             "(0, 100] s",
         )?;
         check_positive(&f("window"), self.window)?;
-        if self.window > max_time {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: f("window"),
-                value: self.window,
-                valid: format!("(0, {max_time}] s (at most {field}.max_time)"),
-            });
-        }
+        crate::error::check_derived(self.window <= max_time, &f("window"), self.window, || {
+            format!("(0, {max_time}] s (at most {field}.max_time)")
+        })?;
         check_range(
             &f("relative_tolerance"),
             self.relative_tolerance,
@@ -170,20 +166,18 @@ impl GripProcessSpec {
             "(0, 100] s",
         )?;
         let depth = self.indentation_depth;
-        if !(depth > 0.0 && depth <= bag_radius) {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: f("indentation_depth"),
-                value: depth,
-                valid: format!("(0, {bag_radius}] m (at most the bag radius)"),
-            });
-        }
-        if !(self.approach_gap >= 0.0 && self.approach_gap <= depth) {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: f("approach_gap"),
-                value: self.approach_gap,
-                valid: format!("[0, {depth}] m (at most indentation_depth)"),
-            });
-        }
+        crate::error::check_derived(
+            depth > 0.0 && depth <= bag_radius,
+            &f("indentation_depth"),
+            depth,
+            || format!("(0, {bag_radius}] m (at most the bag radius)"),
+        )?;
+        crate::error::check_derived(
+            self.approach_gap >= 0.0 && self.approach_gap <= depth,
+            &f("approach_gap"),
+            self.approach_gap,
+            || format!("[0, {depth}] m (at most indentation_depth)"),
+        )?;
         check_range(
             &f("immersion_speed"),
             self.immersion_speed,
@@ -223,16 +217,17 @@ impl GripProcessSpec {
             "(0, 1] m/s",
         )?;
         let shortest = self.approach_gap + depth;
-        if !(self.pull_distance >= shortest && self.pull_distance <= 1.0) {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: f("pull_distance"),
-                value: self.pull_distance,
-                valid: format!(
+        crate::error::check_derived(
+            self.pull_distance >= shortest && self.pull_distance <= 1.0,
+            &f("pull_distance"),
+            self.pull_distance,
+            || {
+                format!(
                     "[{shortest}, 1] m (at least approach_gap + indentation_depth, or the object \
                      cannot be released)"
-                ),
-            });
-        }
+                )
+            },
+        )?;
         check_range(
             &f("release_window"),
             self.release_window,

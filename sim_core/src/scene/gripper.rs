@@ -141,13 +141,9 @@ impl GripperSpec {
     pub fn validate(&self) -> Result<(), ConfigError> {
         let r = check_positive("gripper.particle_radius", self.particle_radius)?;
         let big_r = check_positive("gripper.bag_radius", self.bag_radius)?;
-        if big_r < 5.0 * r {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: "gripper.bag_radius".into(),
-                value: big_r,
-                valid: format!("[{}, inf) m (at least 5 particle radii)", 5.0 * r),
-            });
-        }
+        crate::error::check_derived(big_r >= 5.0 * r, "gripper.bag_radius", big_r, || {
+            format!("[{}, inf) m (at least 5 particle radii)", 5.0 * r)
+        })?;
         check_range(
             "gripper.mount_angle",
             self.mount_angle,
@@ -170,13 +166,9 @@ impl GripperSpec {
         self.object.validate("gripper.object")?;
         self.membrane_material()?;
         let ro = check_positive("gripper.object_radius", self.object_radius)?;
-        if ro >= big_r {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: "gripper.object_radius".into(),
-                value: ro,
-                valid: format!("(0, {big_r}) m (smaller than the bag)"),
-            });
-        }
+        crate::error::check_derived(ro < big_r, "gripper.object_radius", ro, || {
+            format!("(0, {big_r}) m (smaller than the bag)")
+        })?;
         self.analytic().validate("gripper")?;
         if let Some(dt) = self.time_step {
             check_positive("gripper.time_step", dt)?;
@@ -186,13 +178,12 @@ impl GripperSpec {
         check_positive("gripper.settle.rest_speed", self.settle.rest_speed)?;
         check_positive("gripper.settle.window", self.settle.window)?;
         check_positive("gripper.settle.max_time", self.settle.max_time)?;
-        if !(self.settle.min_time >= 0.0 && self.settle.min_time <= self.settle.max_time) {
-            return Err(ConfigError::OutOfDerivedRange {
-                field: "gripper.settle.min_time".into(),
-                value: self.settle.min_time,
-                valid: format!("[0, {}] s (at most settle.max_time)", self.settle.max_time),
-            });
-        }
+        crate::error::check_derived(
+            self.settle.min_time >= 0.0 && self.settle.min_time <= self.settle.max_time,
+            "gripper.settle.min_time",
+            self.settle.min_time,
+            || format!("[0, {}] s (at most settle.max_time)", self.settle.max_time),
+        )?;
         check_range(
             "gripper.settle.consolidation_pressure",
             self.settle.consolidation_pressure,
