@@ -331,3 +331,53 @@ fn kinematic_sphere_load_balances_the_membrane() {
     );
     assert!((load.force + vertices).norm() < 1e-12 * load.normal_force_sum);
 }
+
+/// A bag hanging from its pinned top cap under gravity: the pinned vertices stay where they are,
+/// and at rest the mount carries the weight of the free membrane, `F_mount = m_free g`.
+#[test]
+fn a_bag_hanging_from_its_mount_passes_its_weight_to_the_mount() {
+    let mut m = Membrane::new(&spec(0.04, 2, EvacuatedSide::Inside), 0, "bag").unwrap();
+    let cap: Vec<usize> = (0..m.positions().len())
+        .filter(|&v| m.positions()[v].z >= 0.04 * 60f64.to_radians().cos() - 1e-12)
+        .collect();
+    m.pin(&cap).unwrap();
+    assert!(cap.iter().all(|&v| m.is_pinned(v)));
+    assert!((0..m.positions().len()).all(|v| m.is_pinned(v) == cap.contains(&v)));
+    let start: Vec<Vec3> = m.positions().to_vec();
+    let free_mass: f64 = (0..m.positions().len())
+        .filter(|v| !cap.contains(v))
+        .map(|v| m.masses()[v])
+        .sum();
+    let mut w = DemWorld::with_boundaries(
+        Particles::default(),
+        vec![],
+        vec![m],
+        vec![],
+        table(vec![material(1e7, 0.3, 0.5, 0.5, 1000.0)]),
+        DemSettings::default(),
+    )
+    .unwrap();
+    w.run(40_000).unwrap();
+    let m = &w.membranes()[0];
+    let mount = m.mount_force();
+    let weight = free_mass * 9.81;
+    let sag = start
+        .iter()
+        .zip(m.positions())
+        .map(|(a, b)| (a - b).norm())
+        .fold(0.0, f64::max);
+    println!(
+        "{} pinned vertices; mount force {mount:?} N vs free weight {weight:.4e} N; largest sag \
+         {sag:.3e} m; kinetic energy {:.2e} J",
+        cap.len(),
+        w.kinetic_energy()
+    );
+    for &v in &cap {
+        assert_eq!(m.positions()[v], start[v], "pinned vertex {v} moved");
+    }
+    assert!(sag > 1e-6, "the free membrane sags");
+    let rel = -mount.z / weight - 1.0;
+    println!("relative difference {rel:.2e} (tolerance 1e-4)");
+    assert!(rel.abs() < 1e-4, "mount carries the weight");
+    assert!(mount.x.abs() + mount.y.abs() < 1e-3 * weight);
+}

@@ -347,7 +347,7 @@ impl DemWorld {
         self.displacement_bound += max_v2.sqrt() * dt;
         if !self.boundaries.is_empty() {
             self.boundaries.add_particle_motion(max_v2.sqrt() * dt);
-            self.vertex_bad = self.boundaries.integrate(kick, dt);
+            self.vertex_bad = self.boundaries.integrate(kick, dt, self.settings.gravity);
         }
     }
 
@@ -359,7 +359,9 @@ impl DemWorld {
             if !self.boundaries.is_empty() {
                 self.vertex_bad = self
                     .vertex_bad
-                    .or(self.boundaries.integrate(0.5 * self.dt, 0.0));
+                    .or(self
+                        .boundaries
+                        .integrate(0.5 * self.dt, 0.0, self.settings.gravity));
             }
             self.synchronized = true;
         }

@@ -128,14 +128,23 @@ impl Boundaries {
         self.membranes.is_empty() && self.objects.is_empty()
     }
 
-    /// Step 5 for the vertices (`v += F/m kick`, `x += v drift`) and the kinematic motion of
-    /// the objects. Returns the first non-finite vertex as `(membrane, vertex, quantity)`.
-    pub fn integrate(&mut self, kick: f64, drift: f64) -> Option<(usize, usize, &'static str)> {
+    /// Step 5 for the vertices (`v += (F/m + g) kick`, `x += v drift`; pinned vertices stay) and
+    /// the kinematic motion of the objects. Returns the first non-finite vertex as
+    /// `(membrane, vertex, quantity)`.
+    pub fn integrate(
+        &mut self,
+        kick: f64,
+        drift: f64,
+        gravity: Vec3,
+    ) -> Option<(usize, usize, &'static str)> {
         let mut bad = None;
         let mut max_v2 = 0.0f64;
         for (k, m) in self.membranes.iter_mut().enumerate() {
             for i in 0..m.position.len() {
-                let v = m.velocity[i] + m.force[i] * (m.inv_mass[i] * kick);
+                if m.inv_mass[i] == 0.0 {
+                    continue; // pinned to the mount
+                }
+                let v = m.velocity[i] + (m.force[i] * m.inv_mass[i] + gravity) * kick;
                 let x = m.position[i] + v * drift;
                 m.velocity[i] = v;
                 m.position[i] = x;
