@@ -357,11 +357,11 @@ impl DemWorld {
             let (_, bad) = self.integrate(0.5 * self.dt, 0.0);
             self.state_bad |= bad;
             if !self.boundaries.is_empty() {
-                self.vertex_bad = self
-                    .vertex_bad
-                    .or(self
-                        .boundaries
-                        .integrate(0.5 * self.dt, 0.0, self.settings.gravity));
+                self.vertex_bad = self.vertex_bad.or(self.boundaries.integrate(
+                    0.5 * self.dt,
+                    0.0,
+                    self.settings.gravity,
+                ));
             }
             self.synchronized = true;
         }
