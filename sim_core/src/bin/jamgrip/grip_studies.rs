@@ -105,6 +105,48 @@ pub fn run_cycle_from(
     ))
 }
 
+/// The last packing made, reused while the geometry and seed agree (a packing depends on
+/// nothing else), so soft and rigid runs of one seed pack once.
+#[derive(Default)]
+pub struct PackingCache {
+    last: Option<(String, Packing)>,
+}
+
+impl PackingCache {
+    /// [`run_cycle`] through the cache; the wall time's packing part is 0 when reused.
+    pub fn cycle(
+        &mut self,
+        spec: &GripperSpec,
+        fidelity: Fidelity,
+        threads: usize,
+        label: &str,
+    ) -> Result<(GripResult, Wall), Box<dyn std::error::Error>> {
+        if fidelity == Fidelity::Analytic {
+            return run_cycle(spec, fidelity, threads, label);
+        }
+        let at = spec.at_fidelity(fidelity);
+        let key = format!(
+            "{:?}",
+            (
+                at.seed,
+                at.particle_radius,
+                at.bag_radius,
+                at.membrane.level,
+                at.fill_fraction
+            )
+        );
+        let t0 = Instant::now();
+        if self.last.as_ref().is_none_or(|(k, _)| *k != key) {
+            self.last = Some((key, at.pack()?));
+        }
+        let packed = t0.elapsed().as_secs_f64();
+        let packing = self.last.as_ref().map(|(_, p)| p);
+        let (r, mut wall) = run_cycle_from(spec, fidelity, threads, label, packing)?;
+        wall.packing = packed;
+        Ok((r, wall))
+    }
+}
+
 /// Prints a result, one `key: value` per line.
 pub fn print_result(r: &GripResult, wall: Wall) {
     println!("fidelity: {}", r.fidelity.name());
@@ -285,9 +327,10 @@ pub fn force_signal(
     super::studies::create_dir(out)?;
     super::studies::register_font()?;
     let mut runs = Vec::new();
+    let mut cache = PackingCache::default();
     for (material, scene) in [("soft", soft), ("rigid", rigid)] {
         let spec = GripperSpec::load(scene)?;
-        let (r, wall) = run_cycle(&spec, fidelity, threads, material)?;
+        let (r, wall) = cache.cycle(&spec, fidelity, threads, material)?;
         println!(
             "{material}: holding {:.4} N, lifting before pull {:.4} N, continuum {:.4} N, valid {}, {} steps, packing {:.1} s, cycle {:.1} s",
             r.holding_force,
@@ -361,36 +404,13 @@ pub fn repeatability(
     super::studies::register_font()?;
     let started = Instant::now();
     let mut rows: Vec<(&str, u64, GripResult, f64)> = Vec::new();
+    let mut cache = PackingCache::default();
     for seed in 1..=seeds {
-        // Soft and rigid share a packing when their geometry agrees (it depends on nothing else).
-        let mut shared: Option<(String, Packing)> = None;
         for (material, scene) in [("soft", soft), ("rigid", rigid)] {
             let mut spec = GripperSpec::load(scene)?;
             spec.seed = seed;
             let label = format!("{material} seed {seed}");
-            let (r, wall) = if fidelity == Fidelity::Analytic {
-                run_cycle(&spec, fidelity, threads, &label)?
-            } else {
-                let at = spec.at_fidelity(fidelity);
-                let key = format!(
-                    "{:?}",
-                    (
-                        at.particle_radius,
-                        at.bag_radius,
-                        at.membrane.level,
-                        at.fill_fraction
-                    )
-                );
-                let t0 = Instant::now();
-                if shared.as_ref().is_none_or(|(k, _)| *k != key) {
-                    shared = Some((key, at.pack()?));
-                }
-                let packed = t0.elapsed().as_secs_f64();
-                let packing = shared.as_ref().map(|(_, p)| p);
-                let (r, mut wall) = run_cycle_from(&spec, fidelity, threads, &label, packing)?;
-                wall.packing = packed;
-                (r, wall)
-            };
+            let (r, wall) = cache.cycle(&spec, fidelity, threads, &label)?;
             println!(
                 "{material} seed {seed}: holding {:.4} N, valid {}, packing {:.1} s, cycle {:.1} s",
                 r.holding_force,
