@@ -33,12 +33,15 @@ fn script() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("ros/cdr_golden.py")
 }
 
+/// Decodes a payload and says whether it equals the sample (or why it did not decode).
+type Decoder = Box<dyn Fn(&[u8]) -> Result<bool, String>>;
+
 /// One type's check: its JSON sample for rclpy, our bytes, and a decoder of rclpy's bytes.
 struct Case {
     type_name: &'static str,
     json: String,
     ours: Vec<u8>,
-    decodes: Box<dyn Fn(&[u8]) -> Result<bool, String>>,
+    decodes: Decoder,
 }
 
 fn case<T: Message + PartialEq + std::fmt::Debug + 'static>(sample: T) -> Case {
