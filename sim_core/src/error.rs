@@ -206,3 +206,16 @@ pub(crate) fn check_finite3(field: &str, v: [f64; 3]) -> Result<[f64; 3], Config
     }
     Ok(v)
 }
+
+/// `value` finite (any sign).
+pub(crate) fn check_finite(field: &str, value: f64) -> Result<f64, ConfigError> {
+    check_range(
+        field,
+        value,
+        f64::NEG_INFINITY,
+        true,
+        f64::INFINITY,
+        true,
+        "finite",
+    )
+}

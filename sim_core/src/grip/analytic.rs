@@ -58,6 +58,49 @@ impl AnalyticGripper {
     }
 }
 
+/// What the continuum gripper exerts on the object for a given stage state and vacuum: the
+/// plant behind the `analytic` fidelity of the `gripper_sim` node, which (unlike
+/// [`run_analytic`]) does not know the phase of the process and sees only the stage and the pump.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnalyticLoad {
+    /// Force of the stage on the object along +z, N (negative while held during a pull).
+    pub force_z: f64,
+    /// The object is inside the gripper (stage position >= 0).
+    pub in_contact: bool,
+}
+
+impl AnalyticGripper {
+    /// The load at stage position `stage_position` (m, the object's top above the gripper's
+    /// lowest point), stage velocity `stage_velocity` (m/s, +z towards the gripper) and pressure
+    /// difference `dp` (Pa, ambient minus inside).
+    ///
+    /// The continuum model is quasi-static and knows only the jammed state: the granulate holds
+    /// the object with the friction-limited force of Eq. 8 when it is evacuated (`dp > 0`), the
+    /// object is inside (`stage_position >= 0`) and the stage pulls it out (`stage_velocity < 0`);
+    /// in every other state (fluidized, pushing in, at rest) the model gives no force. Non-finite
+    /// input is refused with the name of the input.
+    pub fn load(
+        &self,
+        stage_position: f64,
+        stage_velocity: f64,
+        dp: f64,
+    ) -> Result<AnalyticLoad, ConfigError> {
+        crate::error::check_finite("stage_position", stage_position)?;
+        crate::error::check_finite("stage_velocity", stage_velocity)?;
+        crate::error::check_finite("pressure_difference", dp)?;
+        let in_contact = stage_position >= 0.0;
+        let force_z = if in_contact && dp > 0.0 && stage_velocity < 0.0 {
+            -self.holding_force(dp).max(0.0)
+        } else {
+            0.0
+        };
+        Ok(AnalyticLoad {
+            force_z,
+            in_contact,
+        })
+    }
+}
+
 fn prefix(e: ConfigError, field: &str) -> ConfigError {
     match e {
         ConfigError::OutOfRange {
@@ -180,6 +223,29 @@ mod tests {
                 assert!(r.holding_force > 0.99 * eq8 && r.holding_force <= eq8 * (1.0 + 1e-12));
             }
         }
+    }
+
+    #[test]
+    fn analytic_load_holds_only_when_jammed_inside_and_pulled() {
+        let g = gripper(1.16);
+        let eq8 = g.holding_force(90e3);
+        let held = g.load(0.01, -0.1, 90e3).unwrap();
+        println!("held: {held:?}, Eq. 8 {eq8} N");
+        assert!(held.in_contact && held.force_z == -eq8 && eq8 > 0.0);
+        for (z, v, dp) in [
+            (0.01, 0.1, 90e3),
+            (0.01, 0.0, 90e3),
+            (0.01, -0.1, -1e3),
+            (-1e-4, -0.1, 90e3),
+        ] {
+            let l = g.load(z, v, dp).unwrap();
+            assert_eq!(l.force_z, 0.0, "z {z} v {v} dp {dp}");
+            assert_eq!(l.in_contact, z >= 0.0);
+        }
+        // Below the critical friction the object is pushed out: no holding force.
+        assert_eq!(gripper(0.3).load(0.01, -0.1, 90e3).unwrap().force_z, 0.0);
+        let e = g.load(0.01, -0.1, f64::NAN).unwrap_err();
+        assert!(e.to_string().contains("pressure_difference"), "{e}");
     }
 
     #[test]

@@ -8,7 +8,7 @@ pub mod process;
 
 use serde::{Deserialize, Serialize};
 
-pub use analytic::{run_analytic, AnalyticGripper};
+pub use analytic::{run_analytic, AnalyticGripper, AnalyticLoad};
 pub use process::{
     Command, GripCycle, GripProcessSpec, Measurement, Phase, PhaseBoundary, SettleSpec,
 };

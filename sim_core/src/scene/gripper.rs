@@ -305,14 +305,16 @@ impl GripperSpec {
         Ok(r)
     }
 
-    /// Runs the DEM grip cycle from `packing` (made by [`GripperSpec::pack`] of this spec):
-    /// settling, then the process. `progress(time_s, phase)` is called every control period.
-    pub fn run(
+    /// Builds the DEM gripper from `packing` (made by [`GripperSpec::pack`] of this spec):
+    /// consolidation and settling, then the object placed `approach_gap` below the settled bag.
+    /// `progress(time_s, phase)` is called while settling. A failure while settling is kept in
+    /// [`GripperRig::failure`].
+    pub fn rig(
         &self,
         packing: &Packing,
         threads: usize,
         progress: &mut dyn FnMut(f64, Phase),
-    ) -> Result<GripResult, GripperError> {
+    ) -> Result<GripperRig, GripperError> {
         self.validate()?;
         let grain = self.grain.validate("gripper.grain")?;
         let table = ContactTable::new(
@@ -411,16 +413,36 @@ impl GripperSpec {
         );
         world.set_object_center(0, start)?;
         let steps_per_period = ((self.control_period / dt).round() as u64).max(1);
-        let period = steps_per_period as f64 * dt;
-        let mut cycle = GripCycle::new(self.process, world.time());
+        Ok(GripperRig {
+            world,
+            steps_per_period,
+            lowest,
+            object_radius: self.object_radius,
+            failure,
+        })
+    }
+
+    /// Runs the DEM grip cycle from `packing` (made by [`GripperSpec::pack`] of this spec):
+    /// settling ([`GripperSpec::rig`]), then the process. `progress(time_s, phase)` is called
+    /// every control period.
+    pub fn run(
+        &self,
+        packing: &Packing,
+        threads: usize,
+        progress: &mut dyn FnMut(f64, Phase),
+    ) -> Result<GripResult, GripperError> {
+        let mut rig = self.rig(packing, threads, progress)?;
+        let period = rig.period();
+        let mut failure = rig.failure.take();
+        let mut cycle = GripCycle::new(self.process, rig.world.time());
         let mut signal = Vec::new();
         let mut force_z = 0.0;
         let mut in_contact = false;
         let mut dp = -self.process.fluidize_overpressure;
         while failure.is_none() && cycle.phase() != Phase::Done {
             let m = Measurement {
-                time: world.time(),
-                stage_position: world.objects()[0].center.z,
+                time: rig.world.time(),
+                stage_position: rig.stage_position(),
                 force_z,
                 in_contact,
             };
@@ -431,28 +453,23 @@ impl GripperSpec {
                 stage_position: m.stage_position,
                 pressure_difference: dp,
                 phase: cycle.phase(),
-                bag_volume: world.membranes()[0].volume(),
+                bag_volume: rig.world.membranes()[0].volume(),
             });
             if cycle.phase() == Phase::Done {
                 break;
             }
             dp = c.pressure_difference;
-            world.set_pressure_difference(0, dp)?;
-            world.set_object_velocity(0, Vec3::new(0.0, 0.0, c.stage_velocity))?;
-            let mut sum = 0.0;
-            in_contact = false;
-            for _ in 0..steps_per_period {
-                if let Err(e) = world.step() {
-                    failure = Some(e.to_string());
-                    break;
+            match rig.advance(m.stage_position + c.stage_velocity * period, dp) {
+                Ok(load) => {
+                    force_z = load.force_z;
+                    in_contact = load.in_contact;
                 }
-                let load = world.object_loads()[0];
-                sum -= load.force.z;
-                in_contact |= load.contacts > 0;
+                Err(e) => failure = Some(e),
             }
-            force_z = sum / steps_per_period as f64;
-            progress(world.time(), cycle.phase());
+            progress(rig.world.time(), cycle.phase());
         }
+        let world = &rig.world;
+        let dt = world.time_step();
         let d = world.diagnostics();
         Ok(GripResult {
             steps: world.step_count(),
@@ -516,5 +533,80 @@ impl GripperSpec {
             }
         }
         Ok(())
+    }
+}
+
+/// The DEM gripper ready to grip ([`GripperSpec::rig`]), driven from outside one control period
+/// at a time: by [`GripperSpec::run`]'s grip process, or by the `gripper_sim` node following the
+/// stage and the pump.
+pub struct GripperRig {
+    pub world: DemWorld,
+    steps_per_period: u64,
+    /// z of the settled bag's lowest point, m.
+    lowest: f64,
+    object_radius: f64,
+    /// A failure of the settling (the rig must not be stepped then).
+    pub failure: Option<String>,
+}
+
+/// The load cell over one control period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RigLoad {
+    /// Mean force of the stage on the object along +z over the period, N.
+    pub force_z: f64,
+    /// The object touched the membrane during the period.
+    pub in_contact: bool,
+}
+
+impl GripperRig {
+    /// The control period, s (a whole number of DEM steps).
+    pub fn period(&self) -> f64 {
+        self.steps_per_period as f64 * self.world.time_step()
+    }
+
+    /// The stage position: the object's top above the settled bag's lowest point, m.
+    pub fn stage_position(&self) -> f64 {
+        self.world.objects()[0].center.z + self.object_radius - self.lowest
+    }
+
+    /// z of the settled bag's lowest point (the origin of the stage position), m.
+    pub fn lowest_point(&self) -> f64 {
+        self.lowest
+    }
+
+    /// The object centre for stage position `stage_position`, m.
+    pub fn object_center_z(&self, stage_position: f64) -> f64 {
+        self.lowest + stage_position - self.object_radius
+    }
+
+    /// One control period: the object moves at constant speed to `stage_target` (m) under the
+    /// pressure difference `dp` (Pa); returns the mean load. A failure of the DEM step is
+    /// returned as its message (and every later call fails the same way).
+    pub fn advance(&mut self, stage_target: f64, dp: f64) -> Result<RigLoad, String> {
+        if !stage_target.is_finite() || !dp.is_finite() {
+            return Err(format!(
+                "non-finite input: stage target {stage_target} m, pressure difference {dp} Pa"
+            ));
+        }
+        let period = self.period();
+        let v = (stage_target - self.stage_position()) / period;
+        self.world
+            .set_pressure_difference(0, dp)
+            .map_err(|e| e.to_string())?;
+        self.world
+            .set_object_velocity(0, Vec3::new(0.0, 0.0, v))
+            .map_err(|e| e.to_string())?;
+        let mut sum = 0.0;
+        let mut in_contact = false;
+        for _ in 0..self.steps_per_period {
+            self.world.step().map_err(|e| e.to_string())?;
+            let load = self.world.object_loads()[0];
+            sum -= load.force.z;
+            in_contact |= load.contacts > 0;
+        }
+        Ok(RigLoad {
+            force_z: sum / self.steps_per_period as f64,
+            in_contact,
+        })
     }
 }

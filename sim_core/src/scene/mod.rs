@@ -16,7 +16,7 @@ use std::path::Path;
 use crate::error::ConfigError;
 
 pub use box_scene::{BoxScene, BoxSceneSpec};
-pub use gripper::{GripperError, GripperSpec};
+pub use gripper::{GripperError, GripperRig, GripperSpec, RigLoad};
 pub use hollow_sphere::{HollowSphereResult, HollowSphereSpec};
 pub use packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
 

@@ -1,0 +1,570 @@
+//! `grip_cycle`: the paper's measurement cycle (section 2, Fig. 2) run through the other nodes'
+//! services and topics only.
+//!
+//! `grip_cycle/run` (Trigger): fluidize (tare, `vacuum/fluidize`, the stage to
+//! `start_position`, `fluidize_time`) -> immersion (a trajectory to `indentation_depth` above the
+//! gripper's lowest point at `approach_speed`) -> relaxation (`relaxation_time`) -> evacuation
+//! (`vacuum/evacuate`, `evacuation_time`) -> pull (a trajectory `pull_distance` down at
+//! `pull_speed`, until contact has been absent for `release_window` after the object pulled, or
+//! the end of the travel) -> done (vent, back to the start). The reply's message carries
+//! `holding_force_n: <N>`, the largest pulling force (`max(-force_z)` of `force/estimate`) of the
+//! pull. All waits are in sim time; trajectories are stamped `lead_time` ahead so the stage
+//! follows them in the simulation's own time.
+//!
+//! `grip` / `release` (Trigger) are the robot-stack verbs: jam (evacuate, wait
+//! `evacuation_time`; the phase stays `evacuation` while held) and unjam (vent, back to `idle`).
+//! `grip_cycle/abort` stops a running cycle. Calls in the wrong state get `success: false` and
+//! why. The phase is published on `grip/phase` (transient-local) at every change.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use msgs::builtin_interfaces::Duration as RosDuration;
+use msgs::diagnostic_msgs::DiagnosticArray;
+use msgs::geometry_msgs::WrenchStamped;
+use msgs::sensor_msgs::{FluidPressure, JointState};
+use msgs::std_msgs::{Bool, Float64, String as RosString};
+use msgs::std_srvs::{Trigger, TriggerResponse};
+use msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
+use nodes::params::{Kind, ParamSpec, Values};
+use nodes::ros::{
+    call_trigger, header, on_message, serve, trigger_response, LogLevel, NodeBuilder, RosNode,
+    TriggerClient,
+};
+use nodes::{exit_on_error, qos, NodeError};
+
+fn specs() -> Vec<ParamSpec> {
+    vec![
+        ParamSpec::double(
+            "indentation_depth",
+            0.015,
+            Kind::positive_up_to(0.0, 0.08),
+            "Stage position at the end of the immersion: the object's top above the gripper's lowest point, m",
+        ),
+        ParamSpec::double("approach_speed", 0.1, Kind::positive_up_to(0.0, 1.0), "Stage speed pushing in, m/s"),
+        ParamSpec::double("relaxation_time", 0.05, Kind::closed(0.0, 100.0), "Hold before evacuating, s"),
+        ParamSpec::double(
+            "evacuation_time",
+            0.15,
+            Kind::positive_up_to(0.0, 100.0),
+            "Time from vacuum/evacuate to the pull (>= 5 pump time constants for 99.3 % of the vacuum), s",
+        ),
+        ParamSpec::double("pull_speed", 0.1, Kind::positive_up_to(0.0, 1.0), "Stage speed pulling out, m/s"),
+        ParamSpec::double(
+            "pull_distance",
+            0.03,
+            Kind::positive_up_to(0.0, 1.0),
+            "Most stage travel during the pull, m",
+        ),
+        ParamSpec::double("timeout", 30.0, Kind::positive_up_to(0.0, 3600.0), "Longest cycle, s of sim time"),
+        ParamSpec::double("fluidize_time", 0.05, Kind::closed(0.0, 100.0), "Fluidizing before the immersion, s"),
+        ParamSpec::double(
+            "release_window",
+            0.01,
+            Kind::positive_up_to(0.0, 1.0),
+            "Contact absent this long after a pull counts as released, s",
+        ),
+        ParamSpec::double(
+            "start_position",
+            -0.005,
+            Kind::closed(-0.5, 0.0),
+            "Stage position where the cycle starts and ends (below the gripper), m",
+        ),
+        ParamSpec::double(
+            "lead_time",
+            0.005,
+            Kind::closed(0.0, 1.0),
+            "Trajectories start this far ahead of now, s (so they arrive before they are due)",
+        ),
+        ParamSpec::double(
+            "service_timeout",
+            5.0,
+            Kind::positive_up_to(0.0, 600.0),
+            "Longest wall wait for another node's service or for the clock to move, s",
+        ),
+    ]
+}
+
+fn cross_check(v: &Values) -> Result<(), String> {
+    let need = v.f64("indentation_depth") - v.f64("start_position");
+    if v.f64("pull_distance") < need - 1e-12 {
+        return Err(format!(
+            "pull_distance ({} m) must be at least indentation_depth - start_position = {need} m, \
+             so the pull can bring the object back out",
+            v.f64("pull_distance")
+        ));
+    }
+    Ok(())
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Idle,
+    Running,
+    Gripping,
+    Held,
+}
+
+struct State {
+    mode: Mode,
+    abort: bool,
+    stage_z: f64,
+    force_z: f64,
+    contact: bool,
+    pressure: f64,
+    /// Pull tracking.
+    tracking: bool,
+    peak: f64,
+    contact_in_pull: bool,
+    last_contact_time: f64,
+    first_contact: Option<f64>,
+    sim_failure: Option<String>,
+}
+
+struct Cycle {
+    node: Arc<RosNode>,
+    state: Mutex<State>,
+    phase_pub: ros2_client::Publisher<RosString>,
+    trajectory_pub: ros2_client::Publisher<JointTrajectory>,
+    evacuate: TriggerClient,
+    vent: TriggerClient,
+    fluidize: TriggerClient,
+    tare: TriggerClient,
+    reset_peak: TriggerClient,
+    stage_stop: TriggerClient,
+}
+
+#[tokio::main]
+async fn main() {
+    exit_on_error(run().await);
+}
+
+async fn run() -> Result<(), NodeError> {
+    let mut b = NodeBuilder::new("grip_cycle", specs(), Some(Box::new(cross_check)))?;
+    let phase_pub = b.publisher::<RosString>("grip/phase", qos::latched())?;
+    let trajectory_pub =
+        b.publisher::<JointTrajectory>("stage/joint_trajectory", qos::command())?;
+    let estimate_sub = b.subscription::<WrenchStamped>("force/estimate", qos::stream())?;
+    let contact_sub = b.subscription::<Bool>("force/contact", qos::stream())?;
+    let holding_sub = b.subscription::<Float64>("force/holding_force", qos::latched())?;
+    let joint_sub = b.subscription::<JointState>("stage/joint_states", qos::stream())?;
+    let pressure_sub = b.subscription::<FluidPressure>("vacuum/pressure", qos::stream())?;
+    let diag_sub = b.subscription::<DiagnosticArray>("/diagnostics", qos::status())?;
+    let evacuate = b.client::<Trigger>("vacuum/evacuate")?;
+    let vent = b.client::<Trigger>("vacuum/vent")?;
+    let fluidize = b.client::<Trigger>("vacuum/fluidize")?;
+    let tare = b.client::<Trigger>("force/tare")?;
+    let reset_peak = b.client::<Trigger>("force/reset_peak")?;
+    let stage_stop = b.client::<Trigger>("stage/stop")?;
+    let run_srv = b.server::<Trigger>("grip_cycle/run")?;
+    let abort_srv = b.server::<Trigger>("grip_cycle/abort")?;
+    let grip_srv = b.server::<Trigger>("grip")?;
+    let release_srv = b.server::<Trigger>("release")?;
+    let sim_name = b.resolve("gripper_sim");
+    let node = b.start()?;
+    let cycle = Arc::new(Cycle {
+        node: node.clone(),
+        state: Mutex::new(State {
+            mode: Mode::Idle,
+            abort: false,
+            stage_z: f64::NAN,
+            force_z: 0.0,
+            contact: false,
+            pressure: f64::NAN,
+            tracking: false,
+            peak: 0.0,
+            contact_in_pull: false,
+            last_contact_time: f64::NEG_INFINITY,
+            first_contact: None,
+            sim_failure: None,
+        }),
+        phase_pub,
+        trajectory_pub,
+        evacuate,
+        vent,
+        fluidize,
+        tare,
+        reset_peak,
+        stage_stop,
+    });
+    cycle.publish_phase("idle");
+
+    {
+        let c = cycle.clone();
+        on_message(estimate_sub, move |m: WrenchStamped| {
+            let mut s = c.state.lock().unwrap();
+            s.force_z = m.wrench.force.z;
+            if s.tracking {
+                s.peak = s.peak.max(-m.wrench.force.z);
+            }
+        });
+    }
+    {
+        let c = cycle.clone();
+        on_message(contact_sub, move |m: Bool| {
+            let now = c.node.now();
+            let mut s = c.state.lock().unwrap();
+            s.contact = m.data;
+            if m.data {
+                s.last_contact_time = now;
+                if s.mode == Mode::Running && s.first_contact.is_none() {
+                    s.first_contact = Some(now);
+                }
+                if s.tracking {
+                    s.contact_in_pull = true;
+                }
+            }
+        });
+    }
+    on_message(holding_sub, |_m: Float64| {});
+    {
+        let c = cycle.clone();
+        on_message(joint_sub, move |m: JointState| {
+            if let Some(j) = m.name.iter().position(|n| n == "stage_z") {
+                if let Some(z) = m.position.get(j) {
+                    c.state.lock().unwrap().stage_z = *z;
+                }
+            }
+        });
+    }
+    {
+        let c = cycle.clone();
+        on_message(pressure_sub, move |m: FluidPressure| {
+            c.state.lock().unwrap().pressure = m.fluid_pressure;
+        });
+    }
+    {
+        let c = cycle.clone();
+        on_message(diag_sub, move |m: DiagnosticArray| {
+            for st in &m.status {
+                if st.name == sim_name {
+                    let mut s = c.state.lock().unwrap();
+                    s.sim_failure = (st.level >= 2).then(|| st.message.clone());
+                }
+            }
+        });
+    }
+
+    {
+        let c = cycle.clone();
+        serve(run_srv, move |_| {
+            let c = c.clone();
+            async move {
+                {
+                    let mut s = c.state.lock().unwrap();
+                    if s.mode != Mode::Idle {
+                        return trigger_response(
+                            false,
+                            format!(
+                                "refused: the gripper is busy ({:?}); wait, abort or release first",
+                                s.mode
+                            ),
+                        );
+                    }
+                    s.mode = Mode::Running;
+                    s.abort = false;
+                }
+                let r = c.measure().await;
+                c.finish(r, "done").await
+            }
+        });
+    }
+    {
+        let c = cycle.clone();
+        serve(abort_srv, move |_| {
+            let mut s = c.state.lock().unwrap();
+            std::future::ready(match s.mode {
+                Mode::Running | Mode::Gripping => {
+                    s.abort = true;
+                    trigger_response(true, "aborting the running cycle")
+                }
+                m => trigger_response(false, format!("refused: nothing to abort ({m:?})")),
+            })
+        });
+    }
+    {
+        let c = cycle.clone();
+        serve(grip_srv, move |_| {
+            let c = c.clone();
+            async move {
+                {
+                    let mut s = c.state.lock().unwrap();
+                    if s.mode != Mode::Idle {
+                        return trigger_response(
+                            false,
+                            format!("refused: the gripper is busy ({:?})", s.mode),
+                        );
+                    }
+                    s.mode = Mode::Gripping;
+                    s.abort = false;
+                }
+                let r = c.jam().await;
+                match r {
+                    Ok(msg) => {
+                        c.state.lock().unwrap().mode = Mode::Held;
+                        trigger_response(true, msg)
+                    }
+                    Err(why) => c.finish(Err(why), "idle").await,
+                }
+            }
+        });
+    }
+    {
+        let c = cycle.clone();
+        serve(release_srv, move |_| {
+            let c = c.clone();
+            async move {
+                {
+                    let s = c.state.lock().unwrap();
+                    if s.mode != Mode::Held {
+                        return trigger_response(
+                            false,
+                            format!("refused: not gripping ({:?})", s.mode),
+                        );
+                    }
+                }
+                let t = c.timeout();
+                let r = call_trigger(&c.vent, t).await;
+                c.state.lock().unwrap().mode = Mode::Idle;
+                c.publish_phase("idle");
+                match r {
+                    Ok(resp) if resp.success => {
+                        trigger_response(true, format!("released: {}", resp.message))
+                    }
+                    Ok(resp) => trigger_response(false, format!("vent refused: {}", resp.message)),
+                    Err(e) => trigger_response(false, format!("vacuum/vent: {e}")),
+                }
+            }
+        });
+    }
+    node.log(LogLevel::Info, "grip_cycle ready");
+    std::future::pending::<()>().await;
+    Ok(())
+}
+
+impl Cycle {
+    fn values(&self) -> Values {
+        self.node.params.values()
+    }
+
+    fn timeout(&self) -> Duration {
+        Duration::from_secs_f64(self.values().f64("service_timeout"))
+    }
+
+    fn publish_phase(&self, phase: &str) {
+        let _ = self.phase_pub.publish(RosString {
+            data: phase.to_string(),
+        });
+        self.node.log(
+            LogLevel::Info,
+            &format!("phase {phase} at t = {:.4} s", self.node.now()),
+        );
+    }
+
+    async fn call(&self, client: &TriggerClient, what: &str) -> Result<String, String> {
+        match call_trigger(client, self.timeout()).await {
+            Ok(TriggerResponse {
+                success: true,
+                message,
+            }) => Ok(message),
+            Ok(TriggerResponse { message, .. }) => Err(format!("{what} refused: {message}")),
+            Err(e) => Err(format!("{what}: {e}")),
+        }
+    }
+
+    /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), starting
+    /// `lead_time` from now; returns the time it ends, s.
+    fn move_to(&self, target: f64, speed: f64) -> Result<f64, String> {
+        let v = self.values();
+        let z = self.state.lock().unwrap().stage_z;
+        if !z.is_finite() {
+            return Err("no stage/joint_states received: is stage_controller running?".into());
+        }
+        let start = self.node.now() + v.f64("lead_time");
+        let duration = ((target - z).abs() / speed).max(1e-6);
+        let msg = JointTrajectory {
+            header: header(
+                &msgs::builtin_interfaces::Time::from_seconds(start),
+                "gripper",
+            ),
+            joint_names: vec!["stage_z".into()],
+            points: vec![JointTrajectoryPoint {
+                positions: vec![target],
+                velocities: vec![0.0],
+                time_from_start: RosDuration::from_seconds(duration),
+                ..Default::default()
+            }],
+        };
+        self.trajectory_pub
+            .publish(msg)
+            .map_err(|e| format!("stage/joint_trajectory: {e:?}"))?;
+        Ok(start + duration)
+    }
+
+    /// Waits in sim time until `done` holds or `until` (s) has passed (then `Ok(false)`), failing
+    /// on abort, a simulation failure, the cycle's timeout, or a clock that stopped.
+    async fn wait(
+        &self,
+        until: f64,
+        deadline: f64,
+        mut done: impl FnMut(&State) -> bool,
+    ) -> Result<bool, String> {
+        let stall = self.timeout();
+        let mut last_t = self.node.now();
+        let mut last_move = Instant::now();
+        loop {
+            let now = self.node.now();
+            {
+                let s = self.state.lock().unwrap();
+                if s.abort {
+                    return Err("aborted (grip_cycle/abort)".into());
+                }
+                if let Some(f) = &s.sim_failure {
+                    return Err(format!("gripper_sim failed: {f}"));
+                }
+                if done(&s) {
+                    return Ok(true);
+                }
+            }
+            if now >= until {
+                return Ok(false);
+            }
+            if now > deadline {
+                return Err(format!(
+                    "timeout: the cycle took longer than {} s of sim time",
+                    self.values().f64("timeout")
+                ));
+            }
+            if now != last_t {
+                last_t = now;
+                last_move = Instant::now();
+            } else if last_move.elapsed() > stall {
+                return Err(format!(
+                    "the clock stopped at t = {now:.4} s for {stall:?} (is gripper_sim running and unpaused?)"
+                ));
+            }
+            tokio::time::sleep(Duration::from_micros(500)).await;
+        }
+    }
+
+    async fn sleep(&self, duration: f64, deadline: f64) -> Result<(), String> {
+        let until = self.node.now() + duration;
+        self.wait(until, deadline, |_| false).await.map(|_| ())
+    }
+
+    /// The measurement cycle; returns the reply message.
+    async fn measure(&self) -> Result<String, String> {
+        let v = self.values();
+        let t0 = self.node.now();
+        let deadline = t0 + v.f64("timeout");
+        let mut log = Vec::new();
+        let mut mark = |phase: &str, c: &Cycle| {
+            c.publish_phase(phase);
+            log.push(format!("{phase}@{:.4}", c.node.now()));
+        };
+        {
+            let mut s = self.state.lock().unwrap();
+            s.first_contact = None;
+            s.tracking = false;
+            s.peak = 0.0;
+        }
+        mark("fluidize", self);
+        self.call(&self.fluidize, "vacuum/fluidize").await?;
+        let start = v.f64("start_position");
+        let at_start = self.move_to(start, v.f64("approach_speed"))?;
+        self.wait(
+            at_start.max(self.node.now() + v.f64("fluidize_time")),
+            deadline,
+            |_| false,
+        )
+        .await?;
+        self.call(&self.tare, "force/tare").await?;
+
+        mark("immersion", self);
+        let target = v.f64("indentation_depth");
+        let end = self.move_to(target, v.f64("approach_speed"))?;
+        self.wait(end, deadline, |_| false).await?;
+        let reached = self
+            .wait(end + 1.0, deadline, |s| (s.stage_z - target).abs() < 1e-6)
+            .await?;
+        if !reached {
+            return Err(format!(
+                "the stage did not reach {target} m (at {} m): a safety stop?",
+                self.state.lock().unwrap().stage_z
+            ));
+        }
+        mark("relaxation", self);
+        self.sleep(v.f64("relaxation_time"), deadline).await?;
+
+        mark("evacuation", self);
+        self.call(&self.evacuate, "vacuum/evacuate").await?;
+        self.sleep(v.f64("evacuation_time"), deadline).await?;
+
+        mark("pull", self);
+        self.call(&self.reset_peak, "force/reset_peak").await?;
+        {
+            let mut s = self.state.lock().unwrap();
+            s.tracking = true;
+            s.contact_in_pull = false;
+        }
+        let out = target - v.f64("pull_distance");
+        let end = self.move_to(out, v.f64("pull_speed"))?;
+        let window = v.f64("release_window");
+        let node = self.node.clone();
+        let released = self
+            .wait(end + 1.0, deadline, |s| {
+                (s.contact_in_pull && !s.contact && node.now() - s.last_contact_time >= window)
+                    || (s.stage_z - out).abs() < 1e-6
+            })
+            .await?;
+        let (peak, contact_in_pull, first_contact) = {
+            let mut s = self.state.lock().unwrap();
+            s.tracking = false;
+            (s.peak, s.contact_in_pull, s.first_contact)
+        };
+        let _ = released;
+        mark("done", self);
+        self.call(&self.vent, "vacuum/vent").await?;
+        self.move_to(start, v.f64("pull_speed"))?;
+        Ok(format!(
+            "holding_force_n: {peak:.9}; released: {}; first contact: {}; phases: {}",
+            contact_in_pull,
+            first_contact.map_or("none".into(), |t| format!("{t:.4} s")),
+            log.join(" ")
+        ))
+    }
+
+    /// Jams the granulate around whatever is in the gripper.
+    async fn jam(&self) -> Result<String, String> {
+        let v = self.values();
+        let deadline = self.node.now() + v.f64("timeout");
+        self.publish_phase("evacuation");
+        let msg = self.call(&self.evacuate, "vacuum/evacuate").await?;
+        self.sleep(v.f64("evacuation_time"), deadline).await?;
+        let p = self.state.lock().unwrap().pressure;
+        Ok(format!("gripped: {msg}; pressure inside now {p:.1} Pa"))
+    }
+
+    /// Ends a cycle: publishes the phase, on failure vents and stops the stage.
+    async fn finish(&self, r: Result<String, String>, done_phase: &str) -> TriggerResponse {
+        let out = match r {
+            Ok(msg) => {
+                self.node.log(LogLevel::Info, &msg);
+                trigger_response(true, msg)
+            }
+            Err(why) => {
+                self.publish_phase("failed");
+                let _ = self.call(&self.stage_stop, "stage/stop").await;
+                let _ = self.call(&self.vent, "vacuum/vent").await;
+                self.node
+                    .log(LogLevel::Error, &format!("cycle failed: {why}"));
+                trigger_response(false, format!("failed: {why}"))
+            }
+        };
+        let _ = done_phase;
+        let mut s = self.state.lock().unwrap();
+        s.mode = Mode::Idle;
+        s.tracking = false;
+        out
+    }
+}

@@ -1,0 +1,447 @@
+//! `gripper_sim`: the simulation and the suite's clock.
+//!
+//! It runs the scene and fidelity of its parameters ([`nodes::plant::Plant`]) one control period
+//! at a time and owns `/clock`. Each period, in lockstep with the controllers:
+//!
+//! 1. publish `/clock` = t;
+//! 2. wait (at most `lockstep_timeout` of wall time) for `stage/joint_states` and
+//!    `vacuum/pressure` stamped t from every controller that has spoken before (they answer each
+//!    clock tick with their state at that time);
+//! 3. advance the plant from t to t + period with that stage state and pressure;
+//! 4. publish `load_cell/wrench` stamped t + period; markers and diagnostics at their rates;
+//! 5. throttle to `max_real_time_factor` (0: as fast as it goes).
+//!
+//! The result of a run therefore depends on sim time only, not on how fast the machine is.
+//! A detected failure (non-finite input or state, invalid overlap, self-intersection) stops the
+//! run (the clock stops), is published on `/diagnostics` as an ERROR, and waits for `sim/reset`,
+//! which rebuilds the plant from the current parameters (`scene`, `fidelity`, `seed` take effect
+//! there). `sim/pause` (SetBool) stops and resumes the clock.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use msgs::builtin_interfaces::Time;
+use msgs::diagnostic_msgs::DiagnosticArray;
+use msgs::geometry_msgs::{Vector3, Wrench, WrenchStamped};
+use msgs::rosgraph_msgs::Clock;
+use msgs::sensor_msgs::{FluidPressure, JointState};
+use msgs::std_srvs::{SetBool, SetBoolResponse, Trigger};
+use msgs::visualization_msgs::MarkerArray;
+use nodes::markers::scene_markers;
+use nodes::params::{Kind, ParamSpec, Values};
+use nodes::plant::{load_scene, Plant};
+use nodes::ros::{
+    diagnostic, header, on_message, serve, trigger_response, LogLevel, NodeBuilder, RosNode,
+};
+use nodes::{exit_on_error, qos, NodeError};
+use sim_core::grip::Fidelity;
+
+const FRAME: &str = "gripper";
+
+fn specs() -> Vec<ParamSpec> {
+    vec![
+        ParamSpec::string(
+            "scene",
+            "gripper_eps",
+            &[],
+            "Gripper scene: a name in params/ (gripper_eps, gripper_glass, gripper_sweep) or a YAML path; applied at sim/reset",
+        ),
+        ParamSpec::string(
+            "fidelity",
+            "analytic",
+            &["analytic", "coarse", "full"],
+            "Model level (analytic: continuum Eq. 8; coarse; full: the paper's resolution); applied at sim/reset",
+        ),
+        ParamSpec::double(
+            "max_real_time_factor",
+            1.0,
+            Kind::closed(0.0, 1000.0),
+            "Most sim seconds per wall second (0: unthrottled)",
+        ),
+        ParamSpec::integer("seed", 1, 0, i64::from(u32::MAX), "Seed of the packing; applied at sim/reset"),
+        ParamSpec::double(
+            "control_period",
+            1e-3,
+            Kind::positive_up_to(0.0, 0.01),
+            "Sim time between clock ticks (lockstep exchanges with the controllers), s",
+        ),
+        ParamSpec::double(
+            "ambient_pressure",
+            101325.0,
+            Kind::closed(50e3, 120e3),
+            "Ambient pressure: the pressure difference is ambient minus vacuum/pressure, Pa",
+        ),
+        ParamSpec::double(
+            "marker_period",
+            0.2,
+            Kind::positive_up_to(0.0, 60.0),
+            "Wall time between sim/markers, s",
+        ),
+        ParamSpec::double(
+            "lockstep_timeout",
+            1.0,
+            Kind::closed(0.0, 60.0),
+            "Longest wall wait for a controller's answer to a clock tick before stepping on, s",
+        ),
+        ParamSpec::integer("threads", 2, 1, 64, "Threads of the DEM force loop; applied at sim/reset"),
+    ]
+}
+
+fn cross_check(v: &Values) -> Result<(), String> {
+    load_scene(&v.string("scene"), v.i64("seed") as u64).map(|_| ())
+}
+
+/// The latest input from a controller, with its stamp (ns).
+#[derive(Debug, Clone, Copy, Default)]
+struct Input {
+    stamp_ns: Option<u64>,
+    a: f64,
+    b: f64,
+}
+
+fn ns(t: &Time) -> u64 {
+    t.sec.max(0) as u64 * 1_000_000_000 + t.nanosec as u64
+}
+
+fn stamp(t_ns: u64) -> Time {
+    Time {
+        sec: (t_ns / 1_000_000_000) as i32,
+        nanosec: (t_ns % 1_000_000_000) as u32,
+    }
+}
+
+struct Sim {
+    plant: Option<Plant>,
+    fidelity: Fidelity,
+    scene: String,
+    failure: Option<String>,
+    paused: bool,
+    building: bool,
+    /// Diagnostics accumulators.
+    periods: u64,
+    steps: u64,
+    late_inputs: u64,
+    last: Option<nodes::plant::Output>,
+}
+
+#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
+async fn main() {
+    exit_on_error(run().await);
+}
+
+fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {
+    let scene = v.string("scene");
+    let spec = load_scene(&scene, v.i64("seed") as u64)?;
+    let fidelity: Fidelity = v.string("fidelity").parse().map_err(|e| format!("{e}"))?;
+    let plant = Plant::build(&spec, fidelity, v.i64("threads") as usize)?;
+    Ok((plant, fidelity, scene))
+}
+
+async fn run() -> Result<(), NodeError> {
+    let mut b = NodeBuilder::new("gripper_sim", specs(), Some(Box::new(cross_check)))?;
+    let clock_pub = b.publisher::<Clock>("/clock", qos::clock())?;
+    let wrench_pub = b.publisher::<WrenchStamped>("load_cell/wrench", qos::stream())?;
+    let marker_pub = Arc::new(b.publisher::<MarkerArray>("sim/markers", qos::status())?);
+    let diag_pub = Arc::new(b.publisher::<DiagnosticArray>("/diagnostics", qos::status())?);
+    let pressure_sub = b.subscription::<FluidPressure>("vacuum/pressure", qos::stream())?;
+    let joint_sub = b.subscription::<JointState>("stage/joint_states", qos::stream())?;
+    let reset_srv = b.server::<Trigger>("sim/reset")?;
+    let pause_srv = b.server::<SetBool>("sim/pause")?;
+    let node = b.start()?;
+
+    let sim = Arc::new(Mutex::new(Sim {
+        plant: None,
+        fidelity: Fidelity::Analytic,
+        scene: String::new(),
+        failure: None,
+        paused: false,
+        building: true,
+        periods: 0,
+        steps: 0,
+        late_inputs: 0,
+        last: None,
+    }));
+    let (input_tx, input_rx) = tokio::sync::watch::channel((Input::default(), Input::default()));
+    let input_tx = Arc::new(input_tx);
+    {
+        let tx = input_tx.clone();
+        on_message(joint_sub, move |m: JointState| {
+            let Some(j) = m.name.iter().position(|n| n == "stage_z") else {
+                return;
+            };
+            let z = m.position.get(j).copied().unwrap_or(f64::NAN);
+            let v = m.velocity.get(j).copied().unwrap_or(0.0);
+            tx.send_modify(|(stage, _)| {
+                *stage = Input {
+                    stamp_ns: Some(ns(&m.header.stamp)),
+                    a: z,
+                    b: v,
+                }
+            });
+        });
+    }
+    {
+        let tx = input_tx.clone();
+        on_message(pressure_sub, move |m: FluidPressure| {
+            tx.send_modify(|(_, p)| {
+                *p = Input {
+                    stamp_ns: Some(ns(&m.header.stamp)),
+                    a: m.fluid_pressure,
+                    b: 0.0,
+                }
+            });
+        });
+    }
+
+    // The first plant.
+    let first = {
+        let v = node.params.values();
+        tokio::task::spawn_blocking(move || build_plant(&v))
+            .await
+            .unwrap()
+    };
+    match first {
+        Ok((plant, fidelity, scene)) => {
+            let mut s = sim.lock().unwrap();
+            s.plant = Some(plant);
+            s.fidelity = fidelity;
+            s.scene = scene;
+            s.building = false;
+        }
+        Err(e) => return Err(NodeError::Scene(e)),
+    }
+
+    // sim/reset: rebuild from the current parameters; a failed rebuild keeps the old plant.
+    {
+        let (sim, node) = (sim.clone(), node.clone());
+        serve(reset_srv, move |_| {
+            let (sim, node) = (sim.clone(), node.clone());
+            async move {
+                {
+                    let mut s = sim.lock().unwrap();
+                    if s.building {
+                        return trigger_response(false, "a reset is already rebuilding the plant");
+                    }
+                    s.building = true;
+                }
+                let v = node.params.values();
+                let built = tokio::task::spawn_blocking(move || build_plant(&v))
+                    .await
+                    .unwrap();
+                let mut s = sim.lock().unwrap();
+                s.building = false;
+                match built {
+                    Ok((plant, fidelity, scene)) => {
+                        let had = s.failure.take();
+                        s.plant = Some(plant);
+                        s.fidelity = fidelity;
+                        s.scene = scene.clone();
+                        let msg = format!(
+                            "reset: scene {scene} at fidelity {}{}",
+                            fidelity.name(),
+                            had.map(|f| format!(" (cleared failure: {f})"))
+                                .unwrap_or_default()
+                        );
+                        node.log(LogLevel::Info, &msg);
+                        trigger_response(true, msg)
+                    }
+                    Err(e) => {
+                        trigger_response(false, format!("reset refused, plant unchanged: {e}"))
+                    }
+                }
+            }
+        });
+    }
+    {
+        let sim = sim.clone();
+        serve(pause_srv, move |req| {
+            let mut s = sim.lock().unwrap();
+            let was = s.paused;
+            s.paused = req.data;
+            std::future::ready(SetBoolResponse {
+                success: true,
+                message: format!(
+                    "{} (was {})",
+                    if req.data { "paused" } else { "running" },
+                    if was { "paused" } else { "running" }
+                ),
+            })
+        });
+    }
+
+    node.log(LogLevel::Info, "gripper_sim ready");
+    let mut t_ns: u64 = 0;
+    let mut wall_origin = (
+        Instant::now(),
+        0u64,
+        node.params.values().f64("max_real_time_factor"),
+    );
+    let mut last_markers = Instant::now() - Duration::from_secs(3600);
+    let mut last_diag = Instant::now();
+    let mut diag_mark = (Instant::now(), 0u64, 0u64, 0u64);
+    let mut input_rx = input_rx;
+    let mut reported_failure = false;
+    loop {
+        let v = node.params.values();
+        let (paused, failed) = {
+            let s = sim.lock().unwrap();
+            (s.paused || s.building, s.failure.clone())
+        };
+        if last_diag.elapsed() >= Duration::from_secs(1) || (failed.is_some() && !reported_failure)
+        {
+            publish_diagnostics(&node, &diag_pub, &sim, t_ns, &mut diag_mark);
+            last_diag = Instant::now();
+            reported_failure = failed.is_some();
+        }
+        if paused || failed.is_some() {
+            tokio::time::sleep(Duration::from_millis(20)).await;
+            wall_origin = (Instant::now(), t_ns, v.f64("max_real_time_factor"));
+            continue;
+        }
+        reported_failure = false;
+        let _ = clock_pub.publish(Clock { clock: stamp(t_ns) });
+
+        // Lockstep: inputs stamped t from every controller that has spoken.
+        let timeout = Duration::from_secs_f64(v.f64("lockstep_timeout"));
+        let ready = |(st, p): &(Input, Input)| {
+            st.stamp_ns.is_none_or(|s| s >= t_ns) && p.stamp_ns.is_none_or(|s| s >= t_ns)
+        };
+        if tokio::time::timeout(timeout, input_rx.wait_for(ready))
+            .await
+            .is_err()
+        {
+            sim.lock().unwrap().late_inputs += 1;
+        }
+        let (stage, pressure) = *input_rx.borrow();
+        let z = if stage.stamp_ns.is_some() {
+            stage.a
+        } else {
+            -0.005
+        };
+        let vz = if stage.stamp_ns.is_some() {
+            stage.b
+        } else {
+            0.0
+        };
+        let dp = if pressure.stamp_ns.is_some() {
+            v.f64("ambient_pressure") - pressure.a
+        } else {
+            0.0
+        };
+
+        let requested = v.f64("control_period");
+        let (out, period_ns) = {
+            let mut s = sim.lock().unwrap();
+            let plant = s.plant.as_mut().expect("built");
+            let period = plant.period(requested);
+            let period_ns = ((period * 1e9).round() as u64).max(1);
+            let out = tokio::task::block_in_place(|| plant.advance(z, vz, dp, period));
+            match out {
+                Ok(o) => {
+                    s.periods += 1;
+                    s.steps += o.steps;
+                    s.last = Some(o);
+                    (Some(o), period_ns)
+                }
+                Err(e) => {
+                    let msg = format!("run stopped at t = {:.4} s: {e}", t_ns as f64 * 1e-9);
+                    s.failure = Some(msg.clone());
+                    drop(s);
+                    node.log(
+                        LogLevel::Error,
+                        &format!("{msg}; call sim/reset to recover"),
+                    );
+                    (None, period_ns)
+                }
+            }
+        };
+        let Some(out) = out else { continue };
+        t_ns += period_ns;
+        let _ = wrench_pub.publish(WrenchStamped {
+            header: header(&stamp(t_ns), FRAME),
+            wrench: Wrench {
+                force: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: out.force_z,
+                },
+                torque: Vector3::default(),
+            },
+        });
+        if last_markers.elapsed().as_secs_f64() >= v.f64("marker_period") {
+            last_markers = Instant::now();
+            let view = sim
+                .lock()
+                .unwrap()
+                .plant
+                .as_ref()
+                .map(|p| p.view(z + vz * requested));
+            if let Some(view) = view {
+                for m in scene_markers(&view, FRAME, &stamp(t_ns)) {
+                    let _ = marker_pub.publish(m);
+                }
+            }
+        }
+        // Throttle.
+        let rtf = v.f64("max_real_time_factor");
+        if rtf != wall_origin.2 {
+            wall_origin = (Instant::now(), t_ns, rtf);
+        }
+        if rtf > 0.0 {
+            let due =
+                wall_origin.0 + Duration::from_secs_f64((t_ns - wall_origin.1) as f64 * 1e-9 / rtf);
+            let now = Instant::now();
+            if due > now {
+                tokio::time::sleep(due - now).await;
+            }
+        }
+    }
+}
+
+fn publish_diagnostics(
+    node: &RosNode,
+    publisher: &ros2_client::Publisher<DiagnosticArray>,
+    sim: &Mutex<Sim>,
+    t_ns: u64,
+    mark: &mut (Instant, u64, u64, u64),
+) {
+    let s = sim.lock().unwrap();
+    let wall = mark.0.elapsed().as_secs_f64().max(1e-9);
+    let rtf = (t_ns - mark.1) as f64 * 1e-9 / wall;
+    let step_rate = (s.steps - mark.2) as f64 / wall;
+    let period_rate = (s.periods - mark.3) as f64 / wall;
+    *mark = (Instant::now(), t_ns, s.steps, s.periods);
+    let last = s.last;
+    let (level, message) = match (&s.failure, s.building, s.paused) {
+        (Some(f), _, _) => (2u8, f.clone()),
+        (None, true, _) => (0, "building the plant (packing, settling)".to_string()),
+        (None, false, true) => (0, "paused".to_string()),
+        _ => (0, "running".to_string()),
+    };
+    let values = [
+        ("scene", s.scene.clone()),
+        ("fidelity", s.fidelity.name().to_string()),
+        ("sim_time_s", format!("{:.6}", t_ns as f64 * 1e-9)),
+        ("real_time_factor", format!("{rtf:.4}")),
+        ("step_rate_hz", format!("{step_rate:.1}")),
+        ("control_rate_hz", format!("{period_rate:.1}")),
+        (
+            "max_overlap_ratio",
+            format!("{:.6}", last.map_or(0.0, |o| o.max_overlap_ratio)),
+        ),
+        (
+            "kinetic_energy_j",
+            format!("{:.6e}", last.map_or(0.0, |o| o.kinetic_energy)),
+        ),
+        ("late_inputs", s.late_inputs.to_string()),
+        ("failure", s.failure.clone().unwrap_or_default()),
+    ];
+    drop(s);
+    let _ = publisher.publish(diagnostic(
+        &stamp(t_ns),
+        &node.fqn,
+        level,
+        &message,
+        &values,
+    ));
+}

@@ -1,0 +1,38 @@
+//! The ROS 2 node suite of the jamming gripper (DESIGN.md section 4): shared plumbing
+//! (`--ros-args`, parameters with descriptors, clock, QoS, typed endpoints for the `msgs` types)
+//! and the logic of the five nodes, each a binary in `src/bin/`.
+//!
+//! The node logic that does not need DDS (the pump, the stage profiles, the force filter) lives in
+//! plain structs with time as an argument, tested without ROS: [`vacuum::Pump`],
+//! [`stage::Stage`], [`force::ForceEstimator`].
+
+pub mod args;
+pub mod force;
+pub mod markers;
+pub mod params;
+pub mod plant;
+pub mod qos;
+pub mod ros;
+pub mod stage;
+pub mod vacuum;
+
+/// What stops a node from starting.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("bad command line: {0}")]
+    Args(String),
+    #[error("bad parameter: {0}")]
+    Parameter(String),
+    #[error("ROS 2 / DDS: {0}")]
+    Ros(String),
+    #[error("scene: {0}")]
+    Scene(String),
+}
+
+/// Runs a node's `main`: prints a start-up error with its cause and exits with status 2.
+pub fn exit_on_error(r: Result<(), NodeError>) {
+    if let Err(e) = r {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}

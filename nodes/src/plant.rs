@@ -1,0 +1,188 @@
+//! What `gripper_sim` simulates, behind one interface whatever the fidelity: the continuum
+//! gripper ([`sim_core::grip::AnalyticGripper::load`]) or the DEM rig
+//! ([`sim_core::scene::GripperRig`]), driven one control period at a time by the stage position
+//! and the pressure difference, in sim time.
+
+use std::path::{Path, PathBuf};
+
+use sim_core::grip::{AnalyticGripper, Fidelity};
+use sim_core::scene::{GripperRig, GripperSpec};
+
+use crate::markers::SceneView;
+
+/// The directory of the suite's parameter files: `$JAMGRIP_PARAMS`, else the repository's
+/// `params/`.
+pub fn params_dir() -> PathBuf {
+    std::env::var_os("JAMGRIP_PARAMS")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../params"))
+}
+
+/// The file of scene `scene`: a path (it has a `/` or ends in `.yaml`), or a name in
+/// [`params_dir`] (`gripper_eps` is `params/gripper_eps.yaml`).
+pub fn scene_path(scene: &str) -> PathBuf {
+    if scene.contains('/') || scene.ends_with(".yaml") {
+        PathBuf::from(scene)
+    } else {
+        params_dir().join(format!("{scene}.yaml"))
+    }
+}
+
+/// Loads and validates the gripper scene `scene` with its seed replaced by `seed`.
+pub fn load_scene(scene: &str, seed: u64) -> Result<GripperSpec, String> {
+    let path = scene_path(scene);
+    let mut spec = GripperSpec::load(&path)
+        .map_err(|e| format!("scene '{scene}' ({}): {e}", path.display()))?;
+    spec.seed = seed;
+    spec.validate()
+        .map_err(|e| format!("scene '{scene}': {e}"))?;
+    Ok(spec)
+}
+
+/// One control period's result.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Output {
+    /// Force of the stage on the object along +z, N (the load cell).
+    pub force_z: f64,
+    pub in_contact: bool,
+    /// Largest overlap / radius in the last period (0 at the analytic fidelity).
+    pub max_overlap_ratio: f64,
+    /// Kinetic energy of particles and membrane, J (0 at the analytic fidelity).
+    pub kinetic_energy: f64,
+    /// DEM steps taken.
+    pub steps: u64,
+}
+
+/// The simulated gripper.
+pub enum Plant {
+    Analytic {
+        gripper: AnalyticGripper,
+        /// The bag (undeformed) for the markers.
+        bag: SceneView,
+    },
+    Dem {
+        rig: Box<GripperRig>,
+        particle_radius: f64,
+    },
+}
+
+impl Plant {
+    /// Builds the plant of `spec` at `fidelity` (packing and settling at the DEM levels: seconds
+    /// to minutes).
+    pub fn build(spec: &GripperSpec, fidelity: Fidelity, threads: usize) -> Result<Plant, String> {
+        match fidelity {
+            Fidelity::Analytic => {
+                let gripper = spec.analytic();
+                gripper.validate("scene").map_err(|e| e.to_string())?;
+                let r = spec.bag_radius;
+                let mesh = sim_core::membrane::icosphere::icosphere(
+                    3,
+                    sim_core::dem::Vec3::new(0.0, 0.0, r),
+                    r,
+                );
+                let bag = SceneView {
+                    membrane_vertices: mesh.vertices.iter().map(|v| [v.x, v.y, v.z]).collect(),
+                    membrane_triangles: mesh.triangles,
+                    particle_centers: vec![],
+                    particle_radius: 0.0,
+                    object_center: [0.0, 0.0, 0.0],
+                    object_radius: spec.object_radius,
+                };
+                Ok(Plant::Analytic { gripper, bag })
+            }
+            level => {
+                let spec = spec.at_fidelity(level);
+                let packing = spec.pack().map_err(|e| e.to_string())?;
+                let mut rig = spec
+                    .rig(&packing, threads, &mut |_, _| {})
+                    .map_err(|e| e.to_string())?;
+                if let Some(f) = rig.failure.take() {
+                    return Err(format!("settling failed: {f}"));
+                }
+                Ok(Plant::Dem {
+                    rig: Box::new(rig),
+                    particle_radius: spec.particle_radius,
+                })
+            }
+        }
+    }
+
+    /// The control period the plant needs, s (the DEM rig's: a whole number of steps), given
+    /// the requested one.
+    pub fn period(&self, requested: f64) -> f64 {
+        match self {
+            Plant::Analytic { .. } => requested,
+            Plant::Dem { rig, .. } => rig.period(),
+        }
+    }
+
+    /// One control period from stage position `z` (m) moving at `v` (m/s) under pressure
+    /// difference `dp` (Pa), `period` s long. An error is a detected failure (the run stops).
+    pub fn advance(&mut self, z: f64, v: f64, dp: f64, period: f64) -> Result<Output, String> {
+        match self {
+            Plant::Analytic { gripper, .. } => {
+                let load = gripper
+                    .load(z, v, dp)
+                    .map_err(|e| format!("non-finite input: {e}"))?;
+                Ok(Output {
+                    force_z: load.force_z,
+                    in_contact: load.in_contact,
+                    max_overlap_ratio: 0.0,
+                    kinetic_energy: 0.0,
+                    steps: 0,
+                })
+            }
+            Plant::Dem { rig, .. } => {
+                let before = rig.world.step_count();
+                let load = rig.advance(z + v * period, dp)?;
+                let d = rig.world.diagnostics();
+                if let Some(bad) = &d.invalid_overlap {
+                    return Err(format!("invalid overlap: {bad:?}"));
+                }
+                if let Some(si) = &d.self_intersection {
+                    return Err(format!("membrane self-intersection: {si:?}"));
+                }
+                let e = rig.world.kinetic_energy();
+                if !e.is_finite() {
+                    return Err("diverged: non-finite kinetic energy".into());
+                }
+                Ok(Output {
+                    force_z: load.force_z,
+                    in_contact: load.in_contact,
+                    max_overlap_ratio: d.max_overlap_ratio,
+                    kinetic_energy: e,
+                    steps: rig.world.step_count() - before,
+                })
+            }
+        }
+    }
+
+    /// The scene for the markers at stage position `z` (m), in the gripper frame (z up, origin
+    /// at the bag's lowest point).
+    pub fn view(&self, z: f64) -> SceneView {
+        match self {
+            Plant::Analytic { bag, .. } => {
+                let mut v = bag.clone();
+                v.object_center = [0.0, 0.0, z - v.object_radius];
+                v
+            }
+            Plant::Dem {
+                rig,
+                particle_radius,
+            } => {
+                let o = rig.lowest_point();
+                let shift = |x: &sim_core::dem::Vec3| [x.x, x.y, x.z - o];
+                let m = &rig.world.membranes()[0];
+                let obj = &rig.world.objects()[0];
+                SceneView {
+                    membrane_vertices: m.positions().iter().map(shift).collect(),
+                    membrane_triangles: m.triangles().to_vec(),
+                    particle_centers: rig.world.particles().position.iter().map(shift).collect(),
+                    particle_radius: *particle_radius,
+                    object_center: shift(&obj.center),
+                    object_radius: obj.radius,
+                }
+            }
+        }
+    }
+}
