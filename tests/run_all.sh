@@ -28,12 +28,17 @@ VENV="${JAMGRIP_ROS_VENV:-target/ros-venv}"
 ROS_WHEELS="ros-jazzy-rclpy ros-jazzy-rmw-fastrtps-cpp ros-jazzy-std-msgs ros-jazzy-std-srvs \
   ros-jazzy-geometry-msgs ros-jazzy-sensor-msgs ros-jazzy-trajectory-msgs \
   ros-jazzy-visualization-msgs ros-jazzy-diagnostic-msgs ros-jazzy-rosgraph-msgs"
-if ! "$VENV/bin/python" -c "import rclpy, std_srvs.srv, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, trajectory_msgs.msg" >/dev/null 2>&1; then
+if ! "$VENV/bin/python" -c "import rclpy, std_srvs.srv, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, trajectory_msgs.msg, pytest" >/dev/null 2>&1; then
   python3 -m venv "$VENV"
   # shellcheck disable=SC2086
-  "$VENV/bin/pip" install -q $ROS_WHEELS
+  "$VENV/bin/pip" install -q $ROS_WHEELS pytest
 fi
 export JAMGRIP_ROS_PYTHON="$(cd "$VENV" && pwd)/bin/python"
 export ROS_DISTRO=jazzy
 
 cargo test --release --workspace --locked
+
+# The node suite against real rclpy (issue 6): the node binaries as processes on a random
+# ROS_DOMAIN_ID, driven from pytest + rclpy (tests/ros/test_*.py).
+cargo build --release --locked -p nodes -p sim_core --bins
+"$VENV/bin/python" -m pytest -q -ra tests/ros

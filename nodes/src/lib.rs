@@ -36,3 +36,20 @@ pub fn exit_on_error(r: Result<(), NodeError>) {
         std::process::exit(2);
     }
 }
+
+/// Runs `node` until SIGINT or SIGTERM (as `ros2 launch` stops its children), then returns
+/// `Ok`. The handlers are installed even where the parent ignored SIGINT (background jobs).
+pub async fn until_signal(
+    node: impl std::future::Future<Output = Result<(), NodeError>>,
+) -> Result<(), NodeError> {
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut term = signal(SignalKind::terminate())
+        .map_err(|e| NodeError::Ros(format!("SIGTERM handler: {e}")))?;
+    let mut int = signal(SignalKind::interrupt())
+        .map_err(|e| NodeError::Ros(format!("SIGINT handler: {e}")))?;
+    tokio::select! {
+        r = node => r,
+        _ = term.recv() => Ok(()),
+        _ = int.recv() => Ok(()),
+    }
+}

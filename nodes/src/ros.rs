@@ -45,6 +45,7 @@ pub struct NodeBuilder {
     pub params: Arc<Params>,
     param_servers: ParamServers,
     clock_sub: Option<Subscription<msgs::rosgraph_msgs::Clock>>,
+    context: Context,
 }
 
 struct ParamServers {
@@ -126,6 +127,7 @@ impl NodeBuilder {
         let node_name = NodeName::new(&namespace, &name)
             .map_err(|e| NodeError::Args(format!("node name '{name}' in '{namespace}': {e:?}")))?;
         let mut node = context
+            .clone()
             .new_node(
                 node_name,
                 NodeOptions::new()
@@ -163,6 +165,7 @@ impl NodeBuilder {
             params,
             param_servers,
             clock_sub: None,
+            context,
         };
         if b.params.values().bool("use_sim_time") && default_name != "gripper_sim" {
             b.clock_sub =
@@ -287,6 +290,7 @@ impl NodeBuilder {
             clock: clock_tx,
         });
         serve_parameters(self.param_servers, self.params);
+        announce(self.context)?;
         if let Some(sub) = self.clock_sub {
             let n = node.clone();
             tokio::spawn(async move {
@@ -593,4 +597,44 @@ pub fn diagnostic(
                 .collect(),
         }],
     }
+}
+
+/// Republishes this participant's `ros_discovery_info` (its nodes and their endpoints) now and
+/// then. ros2-client publishes it once per endpoint change on a transient-local writer, and a
+/// late-joining rclpy was seen to miss it (the node absent from `ros2 node list` while its topics
+/// work): every 0.5 s for the first 10 s, then every 5 s, the latest sample is sent again.
+fn announce(context: Context) -> Result<(), NodeError> {
+    use ros2_client::builtin_topics::ros_discovery;
+    let dp = context.domain_participant();
+    let topic = dp
+        .create_topic(
+            ros_discovery::TOPIC_NAME.to_string(),
+            ros_discovery::TYPE_NAME.to_string(),
+            &ros_discovery::QOS_PUB,
+            ros2_client::dds::rustdds::TopicKind::NoKey,
+        )
+        .map_err(|e| NodeError::Ros(format!("ros_discovery_info topic: {e:?}")))?;
+    let publisher = dp
+        .create_publisher(&ros_discovery::QOS_PUB)
+        .map_err(|e| NodeError::Ros(format!("ros_discovery_info publisher: {e:?}")))?;
+    let writer = publisher
+        .create_datawriter_no_key_cdr::<ros2_client::entities_info::ParticipantEntitiesInfo>(
+            &topic, None,
+        )
+        .map_err(|e| NodeError::Ros(format!("ros_discovery_info writer: {e:?}")))?;
+    tokio::spawn(async move {
+        let started = std::time::Instant::now();
+        loop {
+            if let Err(e) = writer.write(context.participant_entities_info(), None) {
+                eprintln!("ros_discovery_info: {e:?}");
+            }
+            let period = if started.elapsed() < Duration::from_secs(10) {
+                500
+            } else {
+                5000
+            };
+            tokio::time::sleep(Duration::from_millis(period)).await;
+        }
+    });
+    Ok(())
 }

@@ -43,7 +43,7 @@ fn v3(a: [f64; 3]) -> Vector3 {
 
 #[tokio::main]
 async fn main() {
-    exit_on_error(run().await);
+    exit_on_error(nodes::until_signal(run()).await);
 }
 
 struct State {

@@ -118,7 +118,10 @@ struct State {
     contact_in_pull: bool,
     last_contact_time: f64,
     first_contact: Option<f64>,
-    sim_failure: Option<String>,
+    /// A failure gripper_sim reported, with the clock time it was seen at: it stands while the
+    /// clock stands (a failed run stops the clock); a clock that moves on (by more than 10 ms,
+    /// beyond ticks still in flight) means a reset.
+    sim_failure: Option<(String, f64)>,
 }
 
 struct Cycle {
@@ -136,7 +139,7 @@ struct Cycle {
 
 #[tokio::main]
 async fn main() {
-    exit_on_error(run().await);
+    exit_on_error(nodes::until_signal(run()).await);
 }
 
 async fn run() -> Result<(), NodeError> {
@@ -236,10 +239,11 @@ async fn run() -> Result<(), NodeError> {
     {
         let c = cycle.clone();
         on_message(diag_sub, move |m: DiagnosticArray| {
+            let now = c.node.now();
             for st in &m.status {
                 if st.name == sim_name {
                     let mut s = c.state.lock().unwrap();
-                    s.sim_failure = (st.level >= 2).then(|| st.message.clone());
+                    s.sim_failure = (st.level >= 2).then(|| (st.message.clone(), now));
                 }
             }
         });
@@ -415,11 +419,17 @@ impl Cycle {
         loop {
             let now = self.node.now();
             {
-                let s = self.state.lock().unwrap();
+                let mut s = self.state.lock().unwrap();
                 if s.abort {
                     return Err("aborted (grip_cycle/abort)".into());
                 }
-                if let Some(f) = &s.sim_failure {
+                if s.sim_failure
+                    .as_ref()
+                    .is_some_and(|(_, at)| now > *at + 0.01)
+                {
+                    s.sim_failure = None;
+                }
+                if let Some((f, _)) = &s.sim_failure {
                     return Err(format!("gripper_sim failed: {f}"));
                 }
                 if done(&s) {
@@ -452,8 +462,25 @@ impl Cycle {
         self.wait(until, deadline, |_| false).await.map(|_| ())
     }
 
+    /// A failure reported before a cycle starts may be one a reset has just cleared (its OK
+    /// diagnostics can trail the reset's reply): wait up to `service_timeout` for it to clear.
+    async fn sim_ready(&self) -> Result<(), String> {
+        let until = Instant::now() + self.timeout();
+        loop {
+            let failure = self.state.lock().unwrap().sim_failure.clone();
+            match failure {
+                None => return Ok(()),
+                Some((f, _)) if Instant::now() > until => {
+                    return Err(format!("gripper_sim failed: {f}"))
+                }
+                Some(_) => tokio::time::sleep(Duration::from_millis(5)).await,
+            }
+        }
+    }
+
     /// The measurement cycle; returns the reply message.
     async fn measure(&self) -> Result<String, String> {
+        self.sim_ready().await?;
         let v = self.values();
         let t0 = self.node.now();
         let deadline = t0 + v.f64("timeout");
@@ -536,6 +563,7 @@ impl Cycle {
 
     /// Jams the granulate around whatever is in the gripper.
     async fn jam(&self) -> Result<String, String> {
+        self.sim_ready().await?;
         let v = self.values();
         let deadline = self.node.now() + v.f64("timeout");
         self.publish_phase("evacuation");

@@ -121,12 +121,15 @@ struct Sim {
     periods: u64,
     steps: u64,
     late_inputs: u64,
+    markers_published: u64,
     last: Option<nodes::plant::Output>,
+    /// Publish diagnostics at the next turn of the loop (after a reset).
+    diagnostics_due: bool,
 }
 
 #[tokio::main(flavor = "multi_thread", worker_threads = 2)]
 async fn main() {
-    exit_on_error(run().await);
+    exit_on_error(nodes::until_signal(run()).await);
 }
 
 fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {
@@ -159,7 +162,9 @@ async fn run() -> Result<(), NodeError> {
         periods: 0,
         steps: 0,
         late_inputs: 0,
+        markers_published: 0,
         last: None,
+        diagnostics_due: false,
     }));
     let (input_tx, input_rx) = tokio::sync::watch::channel((Input::default(), Input::default()));
     let input_tx = Arc::new(input_tx);
@@ -212,10 +217,12 @@ async fn run() -> Result<(), NodeError> {
     }
 
     // sim/reset: rebuild from the current parameters; a failed rebuild keeps the old plant.
+    // The inputs held are marked stale (a bad sample that failed the run must not fail the next
+    // one): the lockstep waits for fresh ones from the controllers that have spoken.
     {
-        let (sim, node) = (sim.clone(), node.clone());
+        let (sim, node, inputs) = (sim.clone(), node.clone(), input_tx.clone());
         serve(reset_srv, move |_| {
-            let (sim, node) = (sim.clone(), node.clone());
+            let (sim, node, inputs) = (sim.clone(), node.clone(), inputs.clone());
             async move {
                 {
                     let mut s = sim.lock().unwrap();
@@ -233,9 +240,17 @@ async fn run() -> Result<(), NodeError> {
                 match built {
                     Ok((plant, fidelity, scene)) => {
                         let had = s.failure.take();
+                        inputs.send_modify(|(stage, pressure)| {
+                            for i in [stage, pressure] {
+                                if i.stamp_ns.is_some() {
+                                    i.stamp_ns = Some(0);
+                                }
+                            }
+                        });
                         s.plant = Some(plant);
                         s.fidelity = fidelity;
                         s.scene = scene.clone();
+                        s.diagnostics_due = true;
                         let msg = format!(
                             "reset: scene {scene} at fidelity {}{}",
                             fidelity.name(),
@@ -377,9 +392,12 @@ async fn run() -> Result<(), NodeError> {
                 .as_ref()
                 .map(|p| p.view(z + vz * requested));
             if let Some(view) = view {
-                for m in scene_markers(&view, FRAME, &stamp(t_ns)) {
+                let parts = scene_markers(&view, FRAME, &stamp(t_ns));
+                let n = parts.len() as u64;
+                for m in parts {
                     let _ = marker_pub.publish(m);
                 }
+                sim.lock().unwrap().markers_published += n;
             }
         }
         // Throttle.
@@ -434,6 +452,7 @@ fn publish_diagnostics(
             format!("{:.6e}", last.map_or(0.0, |o| o.kinetic_energy)),
         ),
         ("late_inputs", s.late_inputs.to_string()),
+        ("markers_published", s.markers_published.to_string()),
         ("failure", s.failure.clone().unwrap_or_default()),
     ];
     drop(s);

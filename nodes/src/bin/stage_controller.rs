@@ -83,7 +83,7 @@ fn limits(v: &Values) -> StageLimits {
 
 #[tokio::main]
 async fn main() {
-    exit_on_error(run().await);
+    exit_on_error(nodes::until_signal(run()).await);
 }
 
 async fn run() -> Result<(), NodeError> {

@@ -53,7 +53,7 @@ fn pump_spec(v: &Values) -> PumpSpec {
 
 #[tokio::main]
 async fn main() {
-    exit_on_error(run().await);
+    exit_on_error(nodes::until_signal(run()).await);
 }
 
 async fn run() -> Result<(), NodeError> {

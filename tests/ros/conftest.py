@@ -1,0 +1,158 @@
+"""Fixtures of the rclpy interop tests: the node binaries started as real processes on a random
+ROS_DOMAIN_ID, an rclpy node to talk to them, and helpers that wait on the ROS graph.
+
+Every process a test starts is stopped at teardown (SIGINT, then SIGKILL after 5 s).
+"""
+
+import ctypes
+import os
+import random
+import signal
+import subprocess
+import time
+
+import pytest
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+BIN_DIR = os.environ.get("JAMGRIP_BIN_DIR", os.path.join(REPO, "target", "release"))
+NODES = ["gripper_sim", "vacuum_controller", "stage_controller", "force_estimator", "grip_cycle"]
+
+# One random domain for the whole run, set before rclpy is initialised.
+DOMAIN = int(os.environ.get("JAMGRIP_TEST_DOMAIN", random.randint(1, 200)))
+os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+os.environ.setdefault("ROS_DISTRO", "jazzy")
+
+import rclpy  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+
+
+def _die_with_parent():
+    """Children get SIGKILL when the test process dies, however it dies (PR_SET_PDEATHSIG)."""
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)
+
+
+class Suite:
+    """Node processes of one gripper (namespace `ns`), with per-node extra ROS arguments."""
+
+    def __init__(self, ns="/gripper", nodes=NODES, params=None, remaps=(), log_dir=None):
+        self.ns = ns
+        self.procs = {}
+        self.log_dir = log_dir
+        params = params or {}
+        for name in nodes:
+            args = [os.path.join(BIN_DIR, name), "--ros-args", "-r", f"__ns:={ns}"]
+            for k, v in params.get(name, {}).items():
+                args += ["-p", f"{k}:={v}"]
+            for r in remaps:
+                args += ["-r", r]
+            log = open(os.path.join(log_dir, f"{ns.strip('/').replace('/', '_')}_{name}.log"), "w")
+            self.procs[name] = (subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent), log)
+
+    def alive(self):
+        return {n: p.poll() is None for n, (p, _) in self.procs.items()}
+
+    def stop(self):
+        for p, _ in self.procs.values():
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.time() + 5
+        for p, log in self.procs.values():
+            try:
+                p.wait(timeout=max(0.1, deadline - time.time()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+            log.close()
+
+
+@pytest.fixture(scope="session")
+def ros():
+    rclpy.init(domain_id=DOMAIN)
+    node = Node("jamgrip_interop_test")
+    print(f"ROS_DOMAIN_ID={DOMAIN}")
+    # Let Fast DDS finish its own start before the nodes start: a participant that rustdds
+    # discovers while it is still creating its endpoints was seen to miss some of them for good
+    # (a rustdds SEDP race; measured: rclpy joining 1 s before or 5 s after the nodes sees every
+    # endpoint, joining during their start often does not).
+    spin_for(node, 1.5)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown()
+
+
+def _dump_logs(path):
+    for f in sorted(os.listdir(path)):
+        if f.endswith(".log"):
+            text = open(os.path.join(path, f)).read()
+            if "panicked" in text or "error:" in text:
+                print(f"--- {f} ---\n{text[-3000:]}")
+
+
+@pytest.fixture(scope="module")
+def suite(ros, tmp_path_factory):
+    """The default gripper (/gripper, every node, real time), shared by a test module."""
+    path = tmp_path_factory.mktemp("suite")
+    s = Suite(log_dir=str(path))
+    wait_for_nodes(ros, "/gripper", NODES)
+    yield s
+    s.stop()
+    _dump_logs(path)
+
+
+@pytest.fixture
+def start_suite(tmp_path):
+    """start_suite(ns=..., params={node: {name: value}}, nodes=[...]) -> Suite; all stopped after."""
+    suites = []
+
+    def start(**kw):
+        s = Suite(log_dir=str(tmp_path), **kw)
+        suites.append(s)
+        return s
+
+    yield start
+    for s in suites:
+        s.stop()
+    _dump_logs(tmp_path)
+
+
+def spin_for(node, seconds):
+    end = time.time() + seconds
+    while time.time() < end:
+        rclpy.spin_once(node, timeout_sec=0.01)
+
+
+def spin_until(node, cond, timeout, what="condition"):
+    end = time.time() + timeout
+    while time.time() < end:
+        if cond():
+            return True
+        rclpy.spin_once(node, timeout_sec=0.01)
+    if cond():
+        return True
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def call(node, client, request, timeout=10.0):
+    """Calls a service with a spin_once loop (rclpy 7.1.6's spin_until_future_complete slows
+    with every call, DESIGN.md section 4)."""
+    assert client.wait_for_service(timeout_sec=timeout), f"service {client.srv_name} not available"
+    fut = client.call_async(request)
+    spin_until(node, fut.done, timeout, f"reply of {client.srv_name}")
+    return fut.result()
+
+
+def wait_for_nodes(node, ns, names, timeout=20.0):
+    def present():
+        have = set(node.get_node_names_and_namespaces())
+        return all((n, ns) in have for n in names)
+
+    spin_until(node, present, timeout, f"nodes {names} in {ns}")
+
+
+def wait_for_service_listed(node, name, timeout=20.0):
+    spin_until(
+        node,
+        lambda: any(s == name for s, _ in node.get_service_names_and_types()),
+        timeout,
+        f"service {name}",
+    )

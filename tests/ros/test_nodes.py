@@ -1,0 +1,476 @@
+"""The node suite against real rclpy (Jazzy, Fast DDS): graph, topics, services, parameters,
+the grip cycle against sim_core, namespaces, latched state, markers (issue 6)."""
+
+import math
+import os
+import re
+import subprocess
+import time
+
+import pytest
+from conftest import (
+    NODES,
+    REPO,
+    call,
+    spin_for,
+    spin_until,
+    wait_for_nodes,
+    wait_for_service_listed,
+)
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import Log, Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import (
+    DescribeParameters,
+    GetParameters,
+    GetParameterTypes,
+    ListParameters,
+    SetParameters,
+    SetParametersAtomically,
+)
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import Bool, Float64, String
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+
+# The contract (DESIGN.md section 4): relative names resolve in the namespace.
+PUBLISHED = {
+    "/clock": Clock,
+    "load_cell/wrench": WrenchStamped,
+    "sim/markers": MarkerArray,
+    "/diagnostics": DiagnosticArray,
+    "vacuum/pressure": FluidPressure,
+    "stage/joint_states": JointState,
+    "force/estimate": WrenchStamped,
+    "force/contact": Bool,
+    "force/holding_force": Float64,
+    "grip/phase": String,
+}
+SUBSCRIBED = {"stage/command": Float64, "stage/joint_trajectory": JointTrajectory}
+SERVICES = {
+    "sim/reset": Trigger,
+    "sim/pause": SetBool,
+    "vacuum/evacuate": Trigger,
+    "vacuum/vent": Trigger,
+    "vacuum/fluidize": Trigger,
+    "stage/stop": Trigger,
+    "stage/home": Trigger,
+    "force/tare": Trigger,
+    "force/reset_peak": Trigger,
+    "grip": Trigger,
+    "release": Trigger,
+    "grip_cycle/run": Trigger,
+    "grip_cycle/abort": Trigger,
+}
+PARAMETERS = {
+    "gripper_sim": ["scene", "fidelity", "max_real_time_factor", "seed"],
+    "vacuum_controller": ["ambient_pressure", "max_vacuum", "time_constant", "fluidize_pressure"],
+    "stage_controller": ["max_velocity", "max_acceleration", "min_position", "max_position", "force_limit"],
+    "force_estimator": ["cutoff_frequency", "contact_threshold"],
+    "grip_cycle": [
+        "indentation_depth",
+        "approach_speed",
+        "relaxation_time",
+        "evacuation_time",
+        "pull_speed",
+        "pull_distance",
+        "timeout",
+    ],
+}
+
+
+def level(status):
+    """DiagnosticStatus.level is a `byte`: rclpy gives bytes."""
+    return status.level if isinstance(status.level, int) else status.level[0]
+
+
+def full(ns, name):
+    return name if name.startswith("/") else f"{ns}/{name}"
+
+
+def type_string(cls):
+    mod = cls.__module__.split(".")[0]
+    return f"{mod}/{cls.__module__.split('.')[1].strip('_')}/{cls.__name__}"
+
+
+def type_name(cls):
+    # e.g. std_msgs.msg._float64 -> std_msgs/msg/Float64
+    parts = cls.__module__.split(".")
+    return f"{parts[0]}/{parts[1]}/{cls.__name__}"
+
+
+def run_cycle(ros, ns="/gripper", timeout=60.0):
+    client = ros.create_client(Trigger, f"{ns}/grip_cycle/run")
+    t = time.time()
+    r = call(ros, client, Trigger.Request(), timeout=timeout)
+    ros.destroy_client(client)
+    print(f"{ns}/grip_cycle/run in {time.time() - t:.2f} s wall: success={r.success} {r.message}")
+    return r
+
+
+def holding_force(reply):
+    m = re.search(r"holding_force_n: ([-0-9.eE+]+)", reply.message)
+    assert m, reply.message
+    return float(m.group(1))
+
+
+def set_params(ros, node_fqn, **values):
+    client = ros.create_client(SetParameters, f"{node_fqn}/set_parameters")
+    params = []
+    for k, v in values.items():
+        pv = ParameterValue()
+        if isinstance(v, bool):
+            pv.type, pv.bool_value = ParameterType.PARAMETER_BOOL, v
+        elif isinstance(v, int):
+            pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, v
+        elif isinstance(v, float):
+            pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, v
+        else:
+            pv.type, pv.string_value = ParameterType.PARAMETER_STRING, v
+        params.append(Parameter(name=k, value=pv))
+    r = call(ros, client, SetParameters.Request(parameters=params))
+    ros.destroy_client(client)
+    return r.results
+
+
+def get_params(ros, node_fqn, names):
+    client = ros.create_client(GetParameters, f"{node_fqn}/get_parameters")
+    r = call(ros, client, GetParameters.Request(names=names))
+    ros.destroy_client(client)
+    return r.values
+
+
+def jamgrip_analytic(scene="gripper_eps"):
+    """sim_core's own analytic grip (`jamgrip grip`), the reference of the node suite."""
+    out = subprocess.run(
+        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", "analytic",
+         "--scene", os.path.join(REPO, "params", f"{scene}.yaml")],
+        capture_output=True, text=True, check=True,
+    ).stdout
+    return float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
+
+
+def test_every_node_topic_and_service_of_the_contract_appears_with_its_type(ros, suite):
+    wait_for_nodes(ros, "/gripper", NODES)
+    expected_topics = {full("/gripper", n): type_name(t) for n, t in {**PUBLISHED, **SUBSCRIBED}.items()}
+    expected_services = {full("/gripper", n): type_name(t) for n, t in SERVICES.items()}
+    for node in NODES:
+        for p in ["get_parameters", "get_parameter_types", "set_parameters",
+                  "set_parameters_atomically", "list_parameters", "describe_parameters"]:
+            expected_services[f"/gripper/{node}/{p}"] = None
+
+    def complete():
+        topics = dict(ros.get_topic_names_and_types())
+        services = dict(ros.get_service_names_and_types())
+        return all(t in topics and topics[t] == [ty] for t, ty in expected_topics.items()) and all(
+            s in services and (ty is None or services[s] == [ty]) for s, ty in expected_services.items()
+        )
+
+    try:
+        spin_until(ros, complete, 20.0, "the contract's graph")
+    finally:
+        topics = dict(ros.get_topic_names_and_types())
+        for t, ty in expected_topics.items():
+            print(f"topic {t}: expected {ty}, listed {topics.get(t)}")
+    # /clock carries exactly one type (ros2-client's own Time-typed /clock reader is not used).
+    assert dict(ros.get_topic_names_and_types())["/clock"] == ["rosgraph_msgs/msg/Clock"]
+
+
+def test_a_message_of_every_published_topic_arrives_and_decodes(ros, suite):
+    # A grip first, so force/holding_force (published on a release) has a value.
+    assert run_cycle(ros).success
+    got = {}
+    subs = []
+    for name, cls in PUBLISHED.items():
+        qos = LATCHED if name in ("force/holding_force", "grip/phase") else 10
+        topic = full("/gripper", name)
+        subs.append(ros.create_subscription(cls, topic, lambda m, t=topic: got.setdefault(t, m), qos))
+    rosout = []
+    subs.append(ros.create_subscription(Log, "/rosout", lambda m: rosout.append(m), 100))
+    # Markers and diagnostics come at low rates.
+    spin_until(ros, lambda: len(got) == len(PUBLISHED), 15.0, f"every topic (have {sorted(got)})")
+    spin_until(ros, lambda: rosout, 10.0, "/rosout")
+    for s in subs:
+        ros.destroy_subscription(s)
+    assert got["/clock"].clock.sec >= 0
+    assert got["/gripper/vacuum/pressure"].fluid_pressure > 0
+    assert got["/gripper/stage/joint_states"].name == ["stage_z"]
+    assert got["/gripper/force/holding_force"].data > 10.0
+    assert got["/gripper/grip/phase"].data == "done"
+    assert got["/gripper/load_cell/wrench"].header.frame_id == "gripper"
+    diag = got["/diagnostics"].status[0]
+    keys = {kv.key for kv in diag.values}
+    print("diagnostics:", diag.name, diag.message, {kv.key: kv.value for kv in diag.values})
+    assert diag.name.startswith("/gripper/")
+
+
+def test_subscribed_topics_react_to_rclpy(ros, suite):
+    states = []
+    sub = ros.create_subscription(JointState, "/gripper/stage/joint_states", lambda m: states.append(m), 100)
+    cmd = ros.create_publisher(Float64, "/gripper/stage/command", 10)
+    traj = ros.create_publisher(JointTrajectory, "/gripper/stage/joint_trajectory", 10)
+    spin_until(ros, lambda: cmd.get_subscription_count() > 0 and traj.get_subscription_count() > 0,
+               10.0, "stage_controller to match our publishers")
+    spin_for(ros, 1.0)  # the asymmetric discovery gap (DESIGN.md section 4)
+    cmd.publish(Float64(data=-0.02))
+    spin_until(ros, lambda: states and abs(states[-1].position[0] + 0.02) < 1e-9, 10.0, "stage at -0.02 m")
+    print("stage/command -0.02 m reached:", states[-1].position[0])
+    t = JointTrajectory(joint_names=["stage_z"])
+    t.points = [JointTrajectoryPoint(positions=[-0.01])]
+    t.points[0].time_from_start.nanosec = 200_000_000  # 10 mm in 0.2 s: 0.05 m/s
+    traj.publish(t)
+    spin_until(ros, lambda: abs(states[-1].position[0] + 0.01) < 1e-9, 10.0, "stage at -0.01 m")
+    moving = [s.velocity[0] for s in states if abs(s.velocity[0]) > 0]
+    print("trajectory speed seen:", max(moving, default=0.0))
+    assert any(abs(v - 0.05) < 1e-6 for v in moving)
+    # Beyond the soft limits: refused, nothing moves, the reason is on /rosout.
+    logs = []
+    lsub = ros.create_subscription(Log, "/rosout", lambda m: logs.append(m), 100)
+    spin_for(ros, 3.5)  # past the asymmetric discovery gap (DESIGN.md section 4)
+    cmd.publish(Float64(data=5.0))
+    spin_until(ros, lambda: any("soft limits" in m.msg for m in logs), 10.0, "the refusal on /rosout")
+    spin_for(ros, 0.3)
+    assert abs(states[-1].position[0] + 0.01) < 1e-9
+    print("refusal:", [m.msg for m in logs if "soft limits" in m.msg][0])
+    home = ros.create_client(Trigger, "/gripper/stage/home")
+    assert call(ros, home, Trigger.Request()).success
+    for e in (sub, lsub):
+        ros.destroy_subscription(e)
+    for e in (cmd, traj):
+        ros.destroy_publisher(e)
+
+
+def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
+    answers = {}
+    # Idle first: release and abort have nothing to act on.
+    order = ["release", "grip_cycle/abort"] + [n for n in SERVICES if n not in ("release", "grip_cycle/abort")]
+    for name in order:
+        cls = SERVICES[name]
+        if name in ("grip_cycle/run", "sim/reset"):
+            continue
+        client = ros.create_client(cls, f"/gripper/{name}")
+        req = cls.Request()
+        if cls is SetBool:
+            req.data = False
+        answers[name] = call(ros, client, req)
+        ros.destroy_client(client)
+        print(f"{name}: success={answers[name].success} message={answers[name].message!r}")
+    # Idle: release and abort have nothing to act on; grip jams.
+    assert not answers["release"].success and "not gripping" in answers["release"].message
+    assert not answers["grip_cycle/abort"].success and "nothing to abort" in answers["grip_cycle/abort"].message
+    assert answers["grip"].success
+    assert all(a.success for n, a in answers.items() if n not in ("release", "grip_cycle/abort"))
+    rel = ros.create_client(Trigger, "/gripper/release")
+    r = call(ros, rel, Trigger.Request())
+    print("release after grip:", r.message)
+    assert r.success
+    # A second run while one runs is refused, and the first completes.
+    run = ros.create_client(Trigger, "/gripper/grip_cycle/run")
+    assert run.wait_for_service(timeout_sec=5)
+    spin_for(ros, 3.5)  # past the asymmetric discovery gap of a new client (DESIGN.md section 4)
+    first = run.call_async(Trigger.Request())
+    spin_for(ros, 0.2)
+    second = call(ros, run, Trigger.Request())
+    print("second run:", second.message)
+    assert not second.success and "busy" in second.message
+    spin_until(ros, first.done, 30.0, "the first run")
+    assert first.result().success
+    reset = ros.create_client(Trigger, "/gripper/sim/reset")
+    r = call(ros, reset, Trigger.Request())
+    print("sim/reset:", r.message)
+    assert r.success
+
+
+def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, suite):
+    for node, names in PARAMETERS.items():
+        fqn = f"/gripper/{node}"
+        lst = ros.create_client(ListParameters, f"{fqn}/list_parameters")
+        listed = call(ros, lst, ListParameters.Request()).result.names
+        ros.destroy_client(lst)
+        assert set(names) <= set(listed), (node, listed)
+        assert "use_sim_time" in listed
+        desc = ros.create_client(DescribeParameters, f"{fqn}/describe_parameters")
+        ds = call(ros, desc, DescribeParameters.Request(names=names)).descriptors
+        ros.destroy_client(desc)
+        types = ros.create_client(GetParameterTypes, f"{fqn}/get_parameter_types")
+        ts = call(ros, types, GetParameterTypes.Request(names=names)).types
+        ros.destroy_client(types)
+        values = get_params(ros, fqn, names)
+        for n, d, t, v in zip(names, ds, ts, values):
+            assert d.name == n and d.description and d.type == t == v.type, (n, d, t, v)
+            if t == ParameterType.PARAMETER_DOUBLE:
+                assert d.floating_point_range, n
+        print(node, "parameters:", {d.name: (d.description, [(r.from_value, r.to_value) for r in d.floating_point_range]) for d in ds})
+    fqn = "/gripper/vacuum_controller"
+    before = get_params(ros, fqn, ["time_constant"])[0].double_value
+    for bad in (-1.0, float("nan"), "fast"):
+        res = set_params(ros, fqn, time_constant=bad)[0]
+        print(f"set time_constant={bad!r}: successful={res.successful} reason={res.reason!r}")
+        assert not res.successful and "time_constant" in res.reason
+    assert get_params(ros, fqn, ["time_constant"])[0].double_value == before
+    res = set_params(ros, "/gripper/gripper_sim", fidelity="best")[0]
+    assert not res.successful and "analytic" in res.reason
+    res = set_params(ros, "/gripper/stage_controller", min_position=0.5)[0]
+    print("cross check:", res.reason)
+    assert not res.successful and "max_position" in res.reason
+    atomic = ros.create_client(SetParametersAtomically, f"{fqn}/set_parameters_atomically")
+    pv = lambda x: ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=x)  # noqa: E731
+    r = call(ros, atomic, SetParametersAtomically.Request(parameters=[
+        Parameter(name="time_constant", value=pv(0.03)), Parameter(name="max_vacuum", value=pv(1e6))]))
+    assert not r.result.successful
+    assert get_params(ros, fqn, ["time_constant"])[0].double_value == before
+    assert set_params(ros, fqn, time_constant=0.03)[0].successful
+    assert get_params(ros, fqn, ["time_constant"])[0].double_value == 0.03
+    assert set_params(ros, fqn, time_constant=before)[0].successful
+
+
+def test_the_grip_matches_sim_core_and_does_not_depend_on_the_wall_clock(ros, suite):
+    reference = jamgrip_analytic()
+    forces = {}
+    for rtf in (1.0, 0.0):
+        assert set_params(ros, "/gripper/gripper_sim", max_real_time_factor=rtf)[0].successful
+        r = run_cycle(ros)
+        assert r.success, r.message
+        forces[rtf] = holding_force(r)
+    assert set_params(ros, "/gripper/gripper_sim", max_real_time_factor=1.0)[0].successful
+    print(f"holding force: throttled 1x {forces[1.0]:.6f} N, unthrottled {forces[0.0]:.6f} N, "
+          f"sim_core (jamgrip grip --fidelity analytic) {reference:.6f} N; tolerance 2 %")
+    for f in forces.values():
+        assert abs(f - reference) <= 0.02 * reference
+    assert abs(forces[1.0] - forces[0.0]) <= 0.02 * forces[0.0]
+
+
+def test_late_subscribers_get_the_latest_holding_force_and_phase(ros, suite):
+    values = []
+    for vacuum in (45000.0, 90000.0):
+        assert set_params(ros, "/gripper/vacuum_controller", max_vacuum=vacuum)[0].successful
+        r = run_cycle(ros)
+        assert r.success
+        values.append(holding_force(r))
+    print("holding forces at 45 and 90 kPa:", values)
+    assert values[0] < 0.6 * values[1]
+    got, phase = [], []
+    a = ros.create_subscription(Float64, "/gripper/force/holding_force", lambda m: got.append(m.data), LATCHED)
+    b = ros.create_subscription(String, "/gripper/grip/phase", lambda m: phase.append(m.data), LATCHED)
+    spin_until(ros, lambda: got and phase, 10.0, "the latched values")
+    spin_for(ros, 0.5)
+    print("late subscriber got holding_force", got, "phase", phase)
+    assert got == [pytest.approx(values[1], rel=0.02)]  # the latest, once; not the stale one
+    assert phase == ["done"]
+    ros.destroy_subscription(a)
+    ros.destroy_subscription(b)
+
+
+def test_markers_reach_a_stock_subscriber_with_the_scene(ros, suite):
+    assert set_params(ros, "/gripper/gripper_sim", marker_period=0.05)[0].successful
+    msgs = []
+    diag = []
+    sub = ros.create_subscription(MarkerArray, "/gripper/sim/markers", lambda m: msgs.append(m), 10)
+    dsub = ros.create_subscription(DiagnosticArray, "/diagnostics",
+                                   lambda m: diag.append(m) if m.status[0].name == "/gripper/gripper_sim" else None, 10)
+    spin_until(ros, lambda: len(diag) >= 1, 10.0, "diagnostics")
+
+    def published():
+        return int({kv.key: kv.value for kv in diag[-1].status[0].values}["markers_published"])
+
+    spin_for(ros, 1.0)
+    n0, k0 = published(), len(msgs)
+    spin_for(ros, 6.0)
+    n1, k1 = published(), len(msgs)
+    assert set_params(ros, "/gripper/gripper_sim", marker_period=0.2)[0].successful
+    ros.destroy_subscription(sub)
+    ros.destroy_subscription(dsub)
+    # The two counts are read at diagnostics times: allow the messages of one second of skew.
+    delivered = (k1 - k0) / max(1, n1 - n0)
+    print(f"sim/markers: published {n1 - n0}, received {k1 - k0} between two diagnostics ({delivered:.3f})")
+    assert n1 - n0 > 50 and delivered >= 0.99 - 60 / (n1 - n0)
+    by_stamp = {}
+    for m in msgs:
+        for mk in m.markers:
+            s = (mk.header.stamp.sec, mk.header.stamp.nanosec)
+            by_stamp.setdefault(s, []).append(mk)
+    complete = 0
+    for s, mks in by_stamp.items():
+        tri = sum(len(mk.points) // 3 for mk in mks if mk.ns == "membrane" and mk.type == Marker.TRIANGLE_LIST)
+        obj = [mk for mk in mks if mk.ns == "object" and mk.type == Marker.SPHERE]
+        if tri == 1280 and obj:
+            complete += 1
+            assert obj[0].scale.x == pytest.approx(0.02) and mks[0].header.frame_id == "gripper"
+    print(f"{complete} complete scenes of {len(by_stamp)} stamps (1280 membrane triangles + object)")
+    assert complete >= 0.9 * len(by_stamp) - 2
+    # The analytic fidelity has no particles (the continuum model).
+    assert not any(mk.ns == "particles" for m in msgs for mk in m.markers)
+
+
+def test_a_detected_failure_stops_the_run_is_reported_and_reset_recovers(ros, suite):
+    diag = []
+    dsub = ros.create_subscription(DiagnosticArray, "/diagnostics",
+                                   lambda m: diag.append(m.status[0]) if m.status[0].name == "/gripper/gripper_sim" else None, 10)
+    pub = ros.create_publisher(FluidPressure, "/gripper/vacuum/pressure", 10)
+    spin_until(ros, lambda: pub.get_subscription_count() >= 3, 10.0, "the pressure readers")
+    spin_for(ros, 3.5)  # past the asymmetric discovery gap (DESIGN.md section 4)
+    run = ros.create_client(Trigger, "/gripper/grip_cycle/run")
+    assert run.wait_for_service(timeout_sec=5)
+    cycle = run.call_async(Trigger.Request())
+    spin_for(ros, 0.3)
+    # A broken pressure sensor: NaN, stamped far ahead so the lockstep takes it as the latest.
+    bad = FluidPressure(fluid_pressure=float("nan"))
+    bad.header.stamp.sec = 2_000_000_000
+    sent = 0
+    end = time.time() + 10.0
+    while time.time() < end and not any(level(s) == 2 for s in diag):
+        pub.publish(bad)  # again until it is seen: a sample in the discovery gap is lost
+        sent += 1
+        spin_for(ros, 0.05)
+    print(f"NaN pressure samples sent until the failure was reported: {sent}")
+    spin_until(ros, lambda: any(level(s) == 2 for s in diag), 1.0, "an ERROR on /diagnostics")
+    print("diagnostics levels seen:", [level(s) for s in diag])
+    err = [s for s in diag if level(s) == 2][0]
+    print("diagnostics:", err.message)
+    assert "non-finite" in err.message
+    spin_until(ros, cycle.done, 15.0, "the running cycle's reply")
+    print("running call:", cycle.result().message)
+    assert not cycle.result().success and "gripper_sim failed" in cycle.result().message
+    assert all(suite.alive().values())
+    ros.destroy_publisher(pub)
+    reset = ros.create_client(Trigger, "/gripper/sim/reset")
+    r = call(ros, reset, Trigger.Request())
+    print("sim/reset:", r.message)
+    assert r.success and "cleared failure" in r.message
+    r = run_cycle(ros)
+    assert r.success and holding_force(r) > 10.0
+    ros.destroy_subscription(dsub)
+
+
+def test_namespaces_move_every_name_and_two_grippers_do_not_cross_talk(ros, start_suite):
+    left = start_suite(ns="/left_gripper", remaps=["/clock:=/left_gripper/clock"],
+                       params={"vacuum_controller": {"max_vacuum": 45000.0}})
+    right = start_suite(ns="/right_gripper", remaps=["/clock:=/right_gripper/clock"])
+    for ns in ("/left_gripper", "/right_gripper"):
+        wait_for_nodes(ros, ns, NODES)
+        for name in SERVICES:
+            wait_for_service_listed(ros, f"{ns}/{name}")
+    topics = dict(ros.get_topic_names_and_types())
+    for ns in ("/left_gripper", "/right_gripper"):
+        for name in list(PUBLISHED) + list(SUBSCRIBED):
+            if not name.startswith("/"):
+                assert f"{ns}/{name}" in topics, (ns, name)
+    phases = {"/left_gripper": [], "/right_gripper": []}
+    subs = [ros.create_subscription(String, f"{ns}/grip/phase", lambda m, ns=ns: phases[ns].append(m.data), LATCHED)
+            for ns in phases]
+    spin_until(ros, lambda: all(phases.values()), 10.0, "both phases")
+    l = holding_force(run_cycle(ros, "/left_gripper"))
+    assert phases["/right_gripper"] == ["idle"], phases
+    r = holding_force(run_cycle(ros, "/right_gripper"))
+    print(f"left (45 kPa) {l:.4f} N, right (90 kPa) {r:.4f} N; phases seen {phases}")
+    assert l == pytest.approx(r * 0.5, rel=0.02)
+    for s in subs:
+        ros.destroy_subscription(s)
+    assert all(left.alive().values()) and all(right.alive().values())
