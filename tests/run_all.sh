@@ -40,5 +40,6 @@ cargo test --release --workspace --locked
 
 # The node suite against real rclpy (issue 6): the node binaries as processes on a random
 # ROS_DOMAIN_ID, driven from pytest + rclpy (tests/ros/test_*.py).
-cargo build --release --locked -p nodes -p sim_core --bins
+# The bench profile is the one `cargo test --release` builds with: the dependencies are reused.
+cargo build --profile bench --locked -p nodes -p sim_core --bins
 "$VENV/bin/python" -m pytest -q -ra tests/ros

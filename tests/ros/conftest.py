@@ -34,13 +34,15 @@ def _die_with_parent():
 class Suite:
     """Node processes of one gripper (namespace `ns`), with per-node extra ROS arguments."""
 
-    def __init__(self, ns="/gripper", nodes=NODES, params=None, remaps=(), log_dir=None):
+    def __init__(self, ns="/gripper", nodes=NODES, params=None, remaps=(), log_dir=None, params_file=None):
         self.ns = ns
         self.procs = {}
         self.log_dir = log_dir
         params = params or {}
         for name in nodes:
             args = [os.path.join(BIN_DIR, name), "--ros-args", "-r", f"__ns:={ns}"]
+            if params_file:
+                args += ["--params-file", params_file]
             for k, v in params.get(name, {}).items():
                 args += ["-p", f"{k}:={v}"]
             for r in remaps:
@@ -90,9 +92,10 @@ def _dump_logs(path):
 
 @pytest.fixture(scope="module")
 def suite(ros, tmp_path_factory):
-    """The default gripper (/gripper, every node, real time), shared by a test module."""
+    """The default gripper (/gripper, every node, real time, params/default.yaml), shared by a
+    test module."""
     path = tmp_path_factory.mktemp("suite")
-    s = Suite(log_dir=str(path))
+    s = Suite(log_dir=str(path), params_file=os.path.join(REPO, "params", "default.yaml"))
     wait_for_nodes(ros, "/gripper", NODES)
     yield s
     s.stop()

@@ -474,3 +474,80 @@ def test_namespaces_move_every_name_and_two_grippers_do_not_cross_talk(ros, star
     for s in subs:
         ros.destroy_subscription(s)
     assert all(left.alive().values()) and all(right.alive().values())
+
+
+def test_the_force_estimator_filters_detects_contact_and_reports_a_release(ros, start_suite):
+    start_suite(ns="/bench_fe", nodes=["force_estimator"], params={"force_estimator": {"use_sim_time": "false"}})
+    wait_for_nodes(ros, "/bench_fe", ["force_estimator"])
+    est, contact, held = [], [], []
+    subs = [
+        ros.create_subscription(WrenchStamped, "/bench_fe/force/estimate", lambda m: est.append(m.wrench.force.z), 100),
+        ros.create_subscription(Bool, "/bench_fe/force/contact", lambda m: contact.append(m.data), 100),
+        ros.create_subscription(Float64, "/bench_fe/force/holding_force", lambda m: held.append(m.data), LATCHED),
+    ]
+    pub = ros.create_publisher(WrenchStamped, "/bench_fe/load_cell/wrench", 100)
+    spin_until(ros, lambda: pub.get_subscription_count() > 0, 10.0, "force_estimator to match")
+    spin_for(ros, 3.5)  # the discovery gap
+    t0 = time.time()
+
+    def send(fz, seconds):
+        end = time.time() + seconds
+        while time.time() < end:
+            m = WrenchStamped()
+            t = time.time() - t0 + 1.0
+            m.header.stamp.sec, m.header.stamp.nanosec = int(t), int((t % 1) * 1e9)
+            m.wrench.force.z = fz
+            pub.publish(m)
+            spin_for(ros, 0.002)
+
+    send(0.0, 0.3)
+    send(-2.0, 0.5)   # a 2 N pull
+    pulled = min(est)
+    send(0.0, 0.5)    # released
+    spin_until(ros, lambda: held, 5.0, "force/holding_force")
+    print(f"estimate during the pull {pulled:.4f} N, contact seen {True in contact} then {contact[-1]}, holding force {held}")
+    assert pulled == pytest.approx(-2.0, abs=0.01)
+    assert True in contact and contact[-1] is False
+    assert held[-1] == pytest.approx(2.0, abs=0.01)
+    for s in subs:
+        ros.destroy_subscription(s)
+    ros.destroy_publisher(pub)
+
+
+def test_the_stage_stops_on_the_force_limit_and_reports_it(ros, start_suite):
+    start_suite(ns="/bench_st", nodes=["stage_controller"],
+                params={"stage_controller": {"use_sim_time": "false", "max_velocity": 0.01, "force_limit": 5.0}})
+    wait_for_nodes(ros, "/bench_st", ["stage_controller"])
+    states, diags = [], []
+    subs = [
+        ros.create_subscription(JointState, "/bench_st/stage/joint_states", lambda m: states.append(m), 100),
+        ros.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diags.append(m.status[0]), 10),
+    ]
+    cmd = ros.create_publisher(Float64, "/bench_st/stage/command", 10)
+    load = ros.create_publisher(WrenchStamped, "/bench_st/load_cell/wrench", 10)
+    spin_until(ros, lambda: cmd.get_subscription_count() > 0 and load.get_subscription_count() > 0, 10.0, "matching")
+    spin_for(ros, 3.5)
+    cmd.publish(Float64(data=0.03))  # 35 mm at 10 mm/s: 3.5 s
+    spin_until(ros, lambda: states and states[-1].velocity[0] > 0.005, 5.0, "the stage moving")
+    w = WrenchStamped()
+    w.wrench.force.z = -8.0
+    for _ in range(20):
+        load.publish(w)
+        spin_for(ros, 0.02)
+    spin_until(ros, lambda: any("safety stop" in d.message for d in diags), 5.0, "the safety stop on /diagnostics")
+    z = states[-1].position[0]
+    spin_for(ros, 0.5)
+    stop = [d for d in diags if "safety stop" in d.message][0]
+    print("safety stop:", stop.message, "level", level(stop), "; position held", z, states[-1].position[0])
+    assert level(stop) == 2 and states[-1].position[0] == z and states[-1].velocity[0] == 0.0
+    assert z < 0.03
+    for s in subs:
+        ros.destroy_subscription(s)
+
+
+def test_a_node_can_be_renamed(ros, start_suite):
+    start_suite(ns="/gripper2", nodes=["vacuum_controller"], remaps=["__node:=pump"])
+    wait_for_nodes(ros, "/gripper2", ["pump"])
+    wait_for_service_listed(ros, "/gripper2/pump/get_parameters")
+    values = get_params(ros, "/gripper2/pump", ["max_vacuum"])
+    assert values[0].double_value == 90000.0
