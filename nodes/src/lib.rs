@@ -7,6 +7,7 @@
 //! [`stage::Stage`], [`force::ForceEstimator`].
 
 pub mod args;
+pub mod bag;
 pub mod force;
 pub mod markers;
 pub mod params;

@@ -33,6 +33,8 @@ pub enum Kind {
     String {
         choices: &'static [&'static str],
     },
+    /// A list of non-empty strings.
+    StringArray,
 }
 
 impl Kind {
@@ -61,6 +63,7 @@ impl Kind {
             Kind::Integer { .. } => raw::ParameterType::INTEGER,
             Kind::Double { .. } => raw::ParameterType::DOUBLE,
             Kind::String { .. } => raw::ParameterType::STRING,
+            Kind::StringArray => raw::ParameterType::STRING_ARRAY,
         }
     }
 
@@ -70,6 +73,7 @@ impl Kind {
             Kind::Integer { .. } => "integer",
             Kind::Double { .. } => "double",
             Kind::String { .. } => "string",
+            Kind::StringArray => "string array",
         }
     }
 
@@ -90,6 +94,7 @@ impl Kind {
             ),
             Kind::String { choices } if choices.is_empty() => "a non-empty string".into(),
             Kind::String { choices } => format!("one of {}", choices.join(", ")),
+            Kind::StringArray => "a list of non-empty strings".into(),
         }
     }
 }
@@ -197,6 +202,13 @@ impl ParamSpec {
             (Kind::String { choices }, ParameterValue::String(s)) => {
                 if s.is_empty() || (!choices.is_empty() && !choices.contains(&s.as_str())) {
                     bad(format!("'{s}' is not {}", self.kind.range_text()))
+                } else {
+                    Ok(())
+                }
+            }
+            (Kind::StringArray, ParameterValue::StringArray(a)) => {
+                if a.iter().any(|s| s.is_empty()) {
+                    bad("an entry is empty".into())
                 } else {
                     Ok(())
                 }
