@@ -28,10 +28,10 @@ VENV="${JAMGRIP_ROS_VENV:-target/ros-venv}"
 ROS_WHEELS="ros-jazzy-rclpy ros-jazzy-rmw-fastrtps-cpp ros-jazzy-std-msgs ros-jazzy-std-srvs \
   ros-jazzy-geometry-msgs ros-jazzy-sensor-msgs ros-jazzy-trajectory-msgs \
   ros-jazzy-visualization-msgs ros-jazzy-diagnostic-msgs ros-jazzy-rosgraph-msgs"
-if ! "$VENV/bin/python" -c "import rclpy, std_srvs.srv, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, trajectory_msgs.msg, pytest" >/dev/null 2>&1; then
+if ! "$VENV/bin/python" -c "import rclpy, std_srvs.srv, visualization_msgs.msg, diagnostic_msgs.msg, rosgraph_msgs.msg, trajectory_msgs.msg, pytest, mcap, mcap_ros2, rosbags" >/dev/null 2>&1; then
   python3 -m venv "$VENV"
   # shellcheck disable=SC2086
-  "$VENV/bin/pip" install -q $ROS_WHEELS pytest
+  "$VENV/bin/pip" install -q $ROS_WHEELS pytest mcap mcap-ros2-support rosbags
 fi
 export JAMGRIP_ROS_PYTHON="$(cd "$VENV" && pwd)/bin/python"
 export ROS_DISTRO=jazzy

@@ -6,6 +6,7 @@
 //! run ([`scene`]). This crate
 //! has no clock and no transport: time and time step are arguments.
 
+pub mod charts;
 pub mod continuum;
 pub mod dem;
 pub mod error;

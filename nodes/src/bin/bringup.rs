@@ -6,8 +6,8 @@
 //!         [--record DIR] [--grip] [--max-real-time-factor X]
 //! ```
 //!
-//! With `--grip` it calls `grip_cycle/run`, prints `holding_force_n: <N>` (and `bag: <DIR>`),
-//! then stops everything. SIGINT or SIGTERM stops the children (SIGINT first, as launch does,
+//! With `--grip` it calls `grip_cycle/run`, prints `holding_force_n: <N>` (and, recording,
+//! `bag: <DIR>` and `plot: <DIR>/grip.png` from `bag_plot`), then stops everything. SIGINT or SIGTERM stops the children (SIGINT first, as launch does,
 //! so the recorder closes its bag); a child that dies is reported with its name and exit status
 //! and the others are stopped.
 
@@ -206,6 +206,13 @@ async fn run() -> Result<i32, NodeError> {
         if !dir.join("metadata.yaml").exists() {
             eprintln!("bringup: the bag {} was not closed", dir.display());
             code = 1;
+        } else {
+            // The plot of the recorded grip (bag_plot prints `plot: <path>`).
+            match std::process::Command::new(bin_dir.join("bag_plot")).arg(dir).output() {
+                Ok(o) if o.status.success() => print!("{}", String::from_utf8_lossy(&o.stdout)),
+                Ok(o) => eprintln!("bringup: bag_plot: {}", String::from_utf8_lossy(&o.stderr)),
+                Err(e) => eprintln!("bringup: bag_plot: {e}"),
+            }
         }
     }
     Ok(code)

@@ -15,23 +15,7 @@ type Res = Result<(), Box<dyn std::error::Error>>;
 
 /// Makes a TrueType font known to plotters as "sans-serif" (`JAMGRIP_FONT` or DejaVu Sans).
 pub(crate) fn register_font() -> Result<(), Box<dyn std::error::Error>> {
-    let candidates = [
-        std::env::var("JAMGRIP_FONT").unwrap_or_default(),
-        "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf".into(),
-        "/usr/share/fonts/TTF/DejaVuSans.ttf".into(),
-        "/usr/share/fonts/dejavu/DejaVuSans.ttf".into(),
-    ];
-    for path in candidates.iter().filter(|p| !p.is_empty()) {
-        if let Ok(bytes) = std::fs::read(path) {
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            return plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-                .map_err(|_| format!("{path} is not a usable TrueType font").into());
-        }
-    }
-    Err(
-        "no font for the charts: install fonts-dejavu-core or set JAMGRIP_FONT to a .ttf file"
-            .into(),
-    )
+    sim_core::charts::register_font().map_err(Into::into)
 }
 
 pub(crate) fn create_dir(out: &Path) -> Res {

@@ -1,0 +1,181 @@
+"""rosbag2 MCAP recording and the bringup (issue 7): a recorded grip opens with `mcap` +
+`mcap-ros2-support` and with `rosbags`, every message decodes, counts agree; SIGINT leaves a
+complete bag; kill -9 leaves every complete chunk readable; bad recorder input is refused before
+anything is written."""
+
+import collections
+import glob
+import os
+import re
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import yaml
+from conftest import BIN_DIR, DOMAIN, REPO, _die_with_parent, spin_until
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from std_msgs.msg import String
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def mcap_counts(bag):
+    """Per-topic counts from decoding every message with mcap + mcap-ros2-support, and the
+    summary's statistics."""
+    counts = collections.Counter()
+    stats = collections.Counter()
+    for f in sorted(glob.glob(os.path.join(bag, "*.mcap"))):
+        with open(f, "rb") as fh:
+            r = make_reader(fh, decoder_factories=[DecoderFactory()])
+            assert r.get_header().profile == "ros2"
+            s = r.get_summary()
+            assert s is not None, f"{f} has no summary (not closed)"
+            for cid, n in s.statistics.channel_message_counts.items():
+                stats[s.channels[cid].topic] += n
+            assert all(sc.encoding == "ros2msg" for sc in s.schemas.values())
+            assert all(ch.message_encoding == "cdr" and "offered_qos_profiles" in ch.metadata
+                       for ch in s.channels.values())
+            meta = [m for m in r.iter_metadata() if m.name == "rosbag2"]
+            assert meta and meta[0].metadata["ROS_DISTRO"] == "jazzy"
+            for _schema, channel, _message, decoded in r.iter_decoded_messages():
+                assert decoded is not None
+                counts[channel.topic] += 1
+    return counts, stats
+
+
+def rosbags_counts(bag):
+    counts = collections.Counter()
+    with AnyReader([Path(bag)]) as r:
+        for conn, _t, raw in r.messages():
+            r.deserialize(raw, conn.msgtype)
+            counts[conn.topic] += 1
+    return counts
+
+
+def metadata_counts(bag):
+    info = yaml.safe_load(open(os.path.join(bag, "metadata.yaml")))["rosbag2_bagfile_information"]
+    assert info["storage_identifier"] == "mcap"
+    return {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]}, info
+
+
+def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp_path):
+    bag = str(tmp_path / "grip")
+    phases = []
+    sub = ros.create_subscription(String, "/gripper/grip/phase", lambda m: phases.append(m.data), LATCHED)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    p = subprocess.Popen([os.path.join(BIN_DIR, "bringup"), "--grip", "--record", bag,
+                          "--params", os.path.join(REPO, "params", "default.yaml")],
+                         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_die_with_parent)
+    spin_until(ros, lambda: p.poll() is not None, 120.0, "bringup --grip to finish")
+    out, err = p.communicate()
+    print(out)
+    print(err[-2000:])
+    ros.destroy_subscription(sub)
+    assert p.returncode == 0
+    force = float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
+    assert force > 10.0
+    assert re.search(r"^bag: ", out, re.M) and os.path.exists(os.path.join(bag, "grip.png"))
+    decoded, stats = mcap_counts(bag)
+    meta, info = metadata_counts(bag)
+    rb = rosbags_counts(bag)
+    print("per topic (decoded by mcap-ros2):", dict(decoded))
+    assert dict(decoded) == {k: v for k, v in stats.items() if v}
+    assert dict(rb) == dict(decoded)
+    assert {k: v for k, v in meta.items() if v} == dict(decoded)
+    assert info["message_count"] == sum(decoded.values())
+    for t in ("/gripper/load_cell/wrench", "/gripper/stage/joint_states", "/gripper/vacuum/pressure", "/clock"):
+        assert decoded[t] > 500, t
+    # The phases an rclpy subscriber saw in the same run are the ones recorded.
+    print("rclpy saw phases", phases)
+    assert decoded["/gripper/grip/phase"] == len(phases) and phases[-1] == "done"
+
+
+def start_sim_and_recorder(bag, extra=()):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    sim = subprocess.Popen([os.path.join(BIN_DIR, "gripper_sim"), "--ros-args", "-r", "__ns:=/bagtest",
+                            "-p", "marker_period:=0.05"],
+                           env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, preexec_fn=_die_with_parent)
+    rec = subprocess.Popen([os.path.join(BIN_DIR, "bag_recorder"), "--ros-args", "-r", "__ns:=/bagtest",
+                            "-p", f"output:={bag}", *extra],
+                           env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           preexec_fn=_die_with_parent)
+    return sim, rec
+
+
+def test_sigint_leaves_a_complete_bag(tmp_path):
+    bag = str(tmp_path / "sigint")
+    sim, rec = start_sim_and_recorder(bag)
+    time.sleep(6)
+    rec.send_signal(signal.SIGINT)
+    _, err = rec.communicate(timeout=10)
+    sim.kill()
+    sim.wait()
+    print(err[-1500:])
+    assert rec.returncode == 0
+    decoded, stats = mcap_counts(bag)
+    meta, _ = metadata_counts(bag)
+    print("after SIGINT:", dict(decoded))
+    assert sum(decoded.values()) > 1000
+    assert {k: v for k, v in meta.items() if v} == dict(decoded) == {k: v for k, v in stats.items() if v}
+
+
+def test_kill_9_leaves_every_complete_chunk_readable(tmp_path):
+    bag = str(tmp_path / "killed")
+    sim, rec = start_sim_and_recorder(bag, ["-p", "chunk_duration:=0.5"])
+    time.sleep(6)
+    rec.kill()
+    rec.wait()
+    sim.kill()
+    sim.wait()
+    assert not os.path.exists(os.path.join(bag, "metadata.yaml"))
+    f = glob.glob(os.path.join(bag, "*.mcap"))[0]
+    recovered = 0
+    chunks = 0
+    error = None
+    try:
+        with open(f, "rb") as fh:
+            for record in StreamReader(fh, skip_magic=False, emit_chunks=False).records:
+                kind = type(record).__name__
+                if kind == "Message":
+                    recovered += 1
+                elif kind == "MessageIndex":
+                    chunks += 1
+    except Exception as e:  # the truncated tail
+        error = e
+    print(f"kill -9: {os.path.getsize(f)} bytes, {recovered} messages recovered from the complete chunks "
+          f"(stream ended with {type(error).__name__ if error else 'no error'})")
+    assert recovered > 1000
+
+
+def test_bad_recorder_input_is_refused_before_recording(tmp_path):
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+
+    def refused(*args):
+        p = subprocess.run([os.path.join(BIN_DIR, "bag_recorder"), "--ros-args", *args],
+                           env=env, capture_output=True, text=True, timeout=30)
+        print(f"bag_recorder {' '.join(args)} -> {p.returncode}: {p.stderr.strip().splitlines()[-1]}")
+        assert p.returncode == 2
+        return p.stderr
+
+    e = refused("-p", "output:=/proc/jamgrip_bag")
+    assert "output" in e and "/proc/jamgrip_bag" in e
+    # An existing bag is never overwritten.
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "metadata.yaml").write_text("rosbag2_bagfile_information: {}\n")
+    (old / "old_0.mcap").write_bytes(b"precious")
+    e = refused("-p", f"output:={old}")
+    assert "already holds a bag" in e
+    assert (old / "old_0.mcap").read_bytes() == b"precious"
+    assert (old / "metadata.yaml").read_text() == "rosbag2_bagfile_information: {}\n"
+    new = tmp_path / "new"
+    e = refused("-p", f"output:={new}", "-p", "topics:=[load_cell/wrench, /not/a/contract/topic]")
+    assert "/not/a/contract/topic" in e and not new.exists()
+    e = refused("-p", f"output:={new}", "-p", "topics:=[/x:foo_msgs/msg/Bar]")
+    assert "foo_msgs/msg/Bar" in e and not new.exists()
