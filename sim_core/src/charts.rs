@@ -18,5 +18,8 @@ pub fn register_font() -> Result<(), String> {
                 .map_err(|_| format!("{path} is not a usable TrueType font"));
         }
     }
-    Err("no font for the charts: install fonts-dejavu-core or set JAMGRIP_FONT to a .ttf file".into())
+    Err(
+        "no font for the charts: install fonts-dejavu-core or set JAMGRIP_FONT to a .ttf file"
+            .into(),
+    )
 }

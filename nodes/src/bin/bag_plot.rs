@@ -15,7 +15,9 @@ fn decode<T: serde::de::DeserializeOwned>(data: &[u8]) -> Option<T> {
     if data.len() < 4 {
         return None;
     }
-    cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&data[4..]).ok().map(|(v, _)| v)
+    cdr_encoding::from_bytes::<T, byteorder::LittleEndian>(&data[4..])
+        .ok()
+        .map(|(v, _)| v)
 }
 
 fn secs(t: &msgs::builtin_interfaces::Time) -> f64 {
@@ -41,13 +43,17 @@ fn read(dir: &Path) -> Result<Series, String> {
         .collect();
     files.sort();
     if files.is_empty() {
-        return Err(format!("{}: no .mcap file (is it a bag directory?)", dir.display()));
+        return Err(format!(
+            "{}: no .mcap file (is it a bag directory?)",
+            dir.display()
+        ));
     }
     let mut s = Series::default();
     let ambient = 101325.0;
     for f in files {
         let bytes = std::fs::read(&f).map_err(|e| format!("{}: {e}", f.display()))?;
-        let stream = mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", f.display()))?;
+        let stream =
+            mcap::MessageStream::new(&bytes).map_err(|e| format!("{}: {e}", f.display()))?;
         for m in stream {
             let Ok(m) = m else { break }; // a truncated last chunk (a killed recorder)
             let topic = m.channel.topic.as_str();
@@ -64,7 +70,8 @@ fn read(dir: &Path) -> Result<Series, String> {
                 }
             } else if topic.ends_with("/vacuum/pressure") {
                 if let Some(p) = decode::<FluidPressure>(data) {
-                    s.pressure.push((secs(&p.header.stamp), (ambient - p.fluid_pressure) * 1e-3));
+                    s.pressure
+                        .push((secs(&p.header.stamp), (ambient - p.fluid_pressure) * 1e-3));
                 }
             } else if topic.ends_with("/grip/phase") {
                 if let Some(p) = decode::<msgs::std_msgs::String>(data) {
@@ -122,7 +129,10 @@ fn plot(dir: &Path, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     spans.sort_by(|a, b| a.0.total_cmp(&b.0));
     // The window: from fluidize (or the first sample) to a little after done.
-    let t0 = spans.iter().find(|p| p.1 == "fluidize").map_or(s.force[0].0, |p| p.0 - 0.02);
+    let t0 = spans
+        .iter()
+        .find(|p| p.1 == "fluidize")
+        .map_or(s.force[0].0, |p| p.0 - 0.02);
     let t1 = spans
         .iter()
         .rev()
@@ -141,17 +151,34 @@ fn plot(dir: &Path, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let series: [(&str, &Vec<(f64, f64)>, RGBColor); 3] = [
         ("load cell force_z (N)", &s.force, RGBColor(200, 30, 30)),
         ("stage_z (mm)", &s.stage, RGBColor(30, 30, 200)),
-        ("pressure difference (kPa)", &s.pressure, RGBColor(30, 130, 30)),
+        (
+            "pressure difference (kPa)",
+            &s.pressure,
+            RGBColor(30, 130, 30),
+        ),
     ];
     for (k, (label, data, color)) in series.iter().enumerate() {
-        let window: Vec<(f64, f64)> = data.iter().copied().filter(|p| p.0 >= t0 && p.0 <= t1).collect();
+        let window: Vec<(f64, f64)> = data
+            .iter()
+            .copied()
+            .filter(|p| p.0 >= t0 && p.0 <= t1)
+            .collect();
         let (lo, hi) = window
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.1), hi.max(p.1))
+            });
         let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
         let pad = ((hi - lo) * 0.1).max(1e-3);
         let mut chart = ChartBuilder::on(&panels[k])
-            .caption(if k == 0 { format!("{} (phases shaded)", dir.display()) } else { String::new() }, ("sans-serif", 18))
+            .caption(
+                if k == 0 {
+                    format!("{} (phases shaded)", dir.display())
+                } else {
+                    String::new()
+                },
+                ("sans-serif", 18),
+            )
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(70)

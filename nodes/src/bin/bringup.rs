@@ -208,7 +208,10 @@ async fn run() -> Result<i32, NodeError> {
             code = 1;
         } else {
             // The plot of the recorded grip (bag_plot prints `plot: <path>`).
-            match std::process::Command::new(bin_dir.join("bag_plot")).arg(dir).output() {
+            match std::process::Command::new(bin_dir.join("bag_plot"))
+                .arg(dir)
+                .output()
+            {
                 Ok(o) if o.status.success() => print!("{}", String::from_utf8_lossy(&o.stdout)),
                 Ok(o) => eprintln!("bringup: bag_plot: {}", String::from_utf8_lossy(&o.stderr)),
                 Err(e) => eprintln!("bringup: bag_plot: {e}"),
