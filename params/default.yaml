@@ -44,4 +44,5 @@ grip_cycle:
     release_window: 0.01          # s
     start_position: -0.005        # m
     lead_time: 0.005              # s
+    ready_timeout: 900.0          # s of wall time to wait for the simulation at the start
     service_timeout: 5.0          # s of wall time

@@ -30,12 +30,14 @@ pub enum NodeError {
     Scene(String),
 }
 
-/// Runs a node's `main`: prints a start-up error with its cause and exits with status 2.
+/// Ends a node's `main`: prints a start-up error with its cause and exits with status 2, or
+/// exits with 0 at once (not waiting for blocking work such as a DEM packing in progress).
 pub fn exit_on_error(r: Result<(), NodeError>) {
     if let Err(e) = r {
         eprintln!("error: {e}");
         std::process::exit(2);
     }
+    std::process::exit(0);
 }
 
 /// Runs `node` until SIGINT or SIGTERM (as `ros2 launch` stops its children), then returns

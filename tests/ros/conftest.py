@@ -135,7 +135,23 @@ def spin_until(node, cond, timeout, what="condition"):
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
 
 
-def call(node, client, request, timeout=10.0):
+_CLIENTS = {}
+
+
+def get_client(node, cls, name):
+    """A service client, created once per (type, name) and warmed up: rustdds may drop the
+    first requests of a fresh Fast DDS writer for good (it had not matched the writer yet;
+    DESIGN.md section 4), so a new client waits past that gap before its first call."""
+    key = (cls, name)
+    if key not in _CLIENTS:
+        c = node.create_client(cls, name)
+        assert c.wait_for_service(timeout_sec=30.0), f"service {name} not available"
+        spin_for(node, 3.5)
+        _CLIENTS[key] = c
+    return _CLIENTS[key]
+
+
+def call(node, client, request, timeout=30.0):
     """Calls a service with a spin_once loop (rclpy 7.1.6's spin_until_future_complete slows
     with every call, DESIGN.md section 4)."""
     assert client.wait_for_service(timeout_sec=timeout), f"service {client.srv_name} not available"

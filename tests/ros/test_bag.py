@@ -19,9 +19,24 @@ from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.highlevel import AnyReader
+from geometry_msgs.msg import WrenchStamped
+from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+STAMPED = {"/gripper/load_cell/wrench": WrenchStamped, "/gripper/stage/joint_states": JointState}
+
+
+def bag_header_stamps(bag):
+    out = collections.defaultdict(list)
+    for f in sorted(glob.glob(os.path.join(bag, "*.mcap"))):
+        with open(f, "rb") as fh:
+            for _s, channel, _m, decoded in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                    topics=list(STAMPED)):
+                out[channel.topic].append((decoded.header.stamp.sec, decoded.header.stamp.nanosec))
+    return out
 
 
 def mcap_counts(bag):
@@ -65,8 +80,11 @@ def metadata_counts(bag):
 
 def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp_path):
     bag = str(tmp_path / "grip")
-    phases = []
-    sub = ros.create_subscription(String, "/gripper/grip/phase", lambda m: phases.append(m.data), LATCHED)
+    phases, stamps = [], collections.defaultdict(list)
+    subs = [ros.create_subscription(String, "/gripper/grip/phase", lambda m: phases.append(m.data), LATCHED)]
+    for topic, cls in STAMPED.items():
+        subs.append(ros.create_subscription(
+            cls, topic, lambda m, t=topic: stamps[t].append((m.header.stamp.sec, m.header.stamp.nanosec)), 100))
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     p = subprocess.Popen([os.path.join(BIN_DIR, "bringup"), "--grip", "--record", bag,
                           "--params", os.path.join(REPO, "params", "default.yaml")],
@@ -76,7 +94,8 @@ def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp
     out, err = p.communicate()
     print(out)
     print(err[-2000:])
-    ros.destroy_subscription(sub)
+    for sub in subs:
+        ros.destroy_subscription(sub)
     assert p.returncode == 0
     force = float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
     assert force > 10.0
@@ -94,6 +113,16 @@ def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp
     # The phases an rclpy subscriber saw in the same run are the ones recorded.
     print("rclpy saw phases", phases)
     assert decoded["/gripper/grip/phase"] == len(phases) and phases[-1] == "done"
+    # The streams: between the first and the last stamp both saw (a new reader misses the samples
+    # sent before discovery matched it), the rclpy subscriber and the bag hold the same messages.
+    bag_stamps = bag_header_stamps(bag)
+    for topic in STAMPED:
+        a, b = sorted(stamps[topic]), sorted(bag_stamps[topic])
+        lo, hi = max(a[0], b[0]), min(a[-1], b[-1])
+        wa = [s for s in a if lo <= s <= hi]
+        wb = [s for s in b if lo <= s <= hi]
+        print(f"{topic}: rclpy {len(a)}, bag {len(b)}; in the common window {len(wa)} and {len(wb)}")
+        assert wa == wb and len(wa) > 500
 
 
 def start_sim_and_recorder(bag, extra=()):

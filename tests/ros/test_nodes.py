@@ -10,6 +10,7 @@ import time
 import pytest
 from conftest import (
     NODES,
+    get_client,
     REPO,
     call,
     spin_for,
@@ -107,10 +108,9 @@ def type_name(cls):
 
 
 def run_cycle(ros, ns="/gripper", timeout=60.0):
-    client = ros.create_client(Trigger, f"{ns}/grip_cycle/run")
+    client = get_client(ros, Trigger, f"{ns}/grip_cycle/run")
     t = time.time()
     r = call(ros, client, Trigger.Request(), timeout=timeout)
-    ros.destroy_client(client)
     print(f"{ns}/grip_cycle/run in {time.time() - t:.2f} s wall: success={r.success} {r.message}")
     return r
 
@@ -122,7 +122,7 @@ def holding_force(reply):
 
 
 def set_params(ros, node_fqn, **values):
-    client = ros.create_client(SetParameters, f"{node_fqn}/set_parameters")
+    client = get_client(ros, SetParameters, f"{node_fqn}/set_parameters")
     params = []
     for k, v in values.items():
         pv = ParameterValue()
@@ -136,14 +136,12 @@ def set_params(ros, node_fqn, **values):
             pv.type, pv.string_value = ParameterType.PARAMETER_STRING, v
         params.append(Parameter(name=k, value=pv))
     r = call(ros, client, SetParameters.Request(parameters=params))
-    ros.destroy_client(client)
     return r.results
 
 
 def get_params(ros, node_fqn, names):
-    client = ros.create_client(GetParameters, f"{node_fqn}/get_parameters")
+    client = get_client(ros, GetParameters, f"{node_fqn}/get_parameters")
     r = call(ros, client, GetParameters.Request(names=names))
-    ros.destroy_client(client)
     return r.values
 
 
@@ -239,7 +237,7 @@ def test_subscribed_topics_react_to_rclpy(ros, suite):
     spin_for(ros, 0.3)
     assert abs(states[-1].position[0] + 0.01) < 1e-9
     print("refusal:", [m.msg for m in logs if "soft limits" in m.msg][0])
-    home = ros.create_client(Trigger, "/gripper/stage/home")
+    home = get_client(ros, Trigger, "/gripper/stage/home")
     assert call(ros, home, Trigger.Request()).success
     for e in (sub, lsub):
         ros.destroy_subscription(e)
@@ -255,24 +253,23 @@ def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
         cls = SERVICES[name]
         if name in ("grip_cycle/run", "sim/reset"):
             continue
-        client = ros.create_client(cls, f"/gripper/{name}")
+        client = get_client(ros, cls, f"/gripper/{name}")
         req = cls.Request()
         if cls is SetBool:
             req.data = False
         answers[name] = call(ros, client, req)
-        ros.destroy_client(client)
         print(f"{name}: success={answers[name].success} message={answers[name].message!r}")
     # Idle: release and abort have nothing to act on; grip jams.
     assert not answers["release"].success and "not gripping" in answers["release"].message
     assert not answers["grip_cycle/abort"].success and "nothing to abort" in answers["grip_cycle/abort"].message
     assert answers["grip"].success
     assert all(a.success for n, a in answers.items() if n not in ("release", "grip_cycle/abort"))
-    rel = ros.create_client(Trigger, "/gripper/release")
+    rel = get_client(ros, Trigger, "/gripper/release")
     r = call(ros, rel, Trigger.Request())
     print("release after grip:", r.message)
     assert r.success
     # A second run while one runs is refused, and the first completes.
-    run = ros.create_client(Trigger, "/gripper/grip_cycle/run")
+    run = get_client(ros, Trigger, "/gripper/grip_cycle/run")
     assert run.wait_for_service(timeout_sec=5)
     spin_for(ros, 3.5)  # past the asymmetric discovery gap of a new client (DESIGN.md section 4)
     first = run.call_async(Trigger.Request())
@@ -282,7 +279,7 @@ def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
     assert not second.success and "busy" in second.message
     spin_until(ros, first.done, 30.0, "the first run")
     assert first.result().success
-    reset = ros.create_client(Trigger, "/gripper/sim/reset")
+    reset = get_client(ros, Trigger, "/gripper/sim/reset")
     r = call(ros, reset, Trigger.Request())
     print("sim/reset:", r.message)
     assert r.success
@@ -291,17 +288,14 @@ def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
 def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, suite):
     for node, names in PARAMETERS.items():
         fqn = f"/gripper/{node}"
-        lst = ros.create_client(ListParameters, f"{fqn}/list_parameters")
+        lst = get_client(ros, ListParameters, f"{fqn}/list_parameters")
         listed = call(ros, lst, ListParameters.Request()).result.names
-        ros.destroy_client(lst)
         assert set(names) <= set(listed), (node, listed)
         assert "use_sim_time" in listed
-        desc = ros.create_client(DescribeParameters, f"{fqn}/describe_parameters")
+        desc = get_client(ros, DescribeParameters, f"{fqn}/describe_parameters")
         ds = call(ros, desc, DescribeParameters.Request(names=names)).descriptors
-        ros.destroy_client(desc)
-        types = ros.create_client(GetParameterTypes, f"{fqn}/get_parameter_types")
+        types = get_client(ros, GetParameterTypes, f"{fqn}/get_parameter_types")
         ts = call(ros, types, GetParameterTypes.Request(names=names)).types
-        ros.destroy_client(types)
         values = get_params(ros, fqn, names)
         for n, d, t, v in zip(names, ds, ts, values):
             assert d.name == n and d.description and d.type == t == v.type, (n, d, t, v)
@@ -320,7 +314,7 @@ def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, sui
     res = set_params(ros, "/gripper/stage_controller", min_position=0.5)[0]
     print("cross check:", res.reason)
     assert not res.successful and "max_position" in res.reason
-    atomic = ros.create_client(SetParametersAtomically, f"{fqn}/set_parameters_atomically")
+    atomic = get_client(ros, SetParametersAtomically, f"{fqn}/set_parameters_atomically")
     pv = lambda x: ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=x)  # noqa: E731
     r = call(ros, atomic, SetParametersAtomically.Request(parameters=[
         Parameter(name="time_constant", value=pv(0.03)), Parameter(name="max_vacuum", value=pv(1e6))]))
@@ -416,7 +410,7 @@ def test_a_detected_failure_stops_the_run_is_reported_and_reset_recovers(ros, su
     pub = ros.create_publisher(FluidPressure, "/gripper/vacuum/pressure", 10)
     spin_until(ros, lambda: pub.get_subscription_count() >= 3, 10.0, "the pressure readers")
     spin_for(ros, 3.5)  # past the asymmetric discovery gap (DESIGN.md section 4)
-    run = ros.create_client(Trigger, "/gripper/grip_cycle/run")
+    run = get_client(ros, Trigger, "/gripper/grip_cycle/run")
     assert run.wait_for_service(timeout_sec=5)
     cycle = run.call_async(Trigger.Request())
     spin_for(ros, 0.3)
@@ -440,7 +434,7 @@ def test_a_detected_failure_stops_the_run_is_reported_and_reset_recovers(ros, su
     assert not cycle.result().success and "gripper_sim failed" in cycle.result().message
     assert all(suite.alive().values())
     ros.destroy_publisher(pub)
-    reset = ros.create_client(Trigger, "/gripper/sim/reset")
+    reset = get_client(ros, Trigger, "/gripper/sim/reset")
     r = call(ros, reset, Trigger.Request())
     print("sim/reset:", r.message)
     assert r.success and "cleared failure" in r.message

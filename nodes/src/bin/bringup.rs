@@ -2,7 +2,7 @@
 //! would, and optionally runs one measurement cycle.
 //!
 //! ```text
-//! bringup [--params FILE] [--namespace NS] [--fidelity analytic|coarse|full]
+//! bringup [--params FILE] [--namespace NS] [--fidelity analytic|coarse|full] [--scene S]
 //!         [--record DIR] [--grip] [--max-real-time-factor X]
 //! ```
 //!
@@ -33,6 +33,9 @@ struct Cli {
     /// gripper_sim fidelity.
     #[arg(long, value_parser = ["analytic", "coarse", "full"])]
     fidelity: Option<String>,
+    /// gripper_sim scene (a name in params/ or a YAML path).
+    #[arg(long)]
+    scene: Option<String>,
     /// Record a bag into this directory (it must not hold a bag).
     #[arg(long)]
     record: Option<PathBuf>,
@@ -98,6 +101,9 @@ async fn run() -> Result<i32, NodeError> {
         if name == "gripper_sim" {
             if let Some(f) = &cli.fidelity {
                 args.extend(["-p".into(), format!("fidelity:={f}")]);
+            }
+            if let Some(sc) = &cli.scene {
+                args.extend(["-p".into(), format!("scene:={sc}")]);
             }
             if let Some(x) = cli.max_real_time_factor {
                 args.extend(["-p".into(), format!("max_real_time_factor:={x}")]);

@@ -77,6 +77,12 @@ fn specs() -> Vec<ParamSpec> {
             "Trajectories start this far ahead of now, s (so they arrive before they are due)",
         ),
         ParamSpec::double(
+            "ready_timeout",
+            900.0,
+            Kind::positive_up_to(0.0, 86_400.0),
+            "Longest wall wait at the start of a cycle for the stage state and a running clock (gripper_sim packs and settles the DEM fidelities first), s",
+        ),
+        ParamSpec::double(
             "service_timeout",
             5.0,
             Kind::positive_up_to(0.0, 600.0),
@@ -464,7 +470,16 @@ impl Cycle {
 
     /// A failure reported before a cycle starts may be one a reset has just cleared (its OK
     /// diagnostics can trail the reset's reply): wait up to `service_timeout` for it to clear.
+    /// Before that, wait up to `ready_timeout` for the stage state (the clock runs once the
+    /// plant is built).
     async fn sim_ready(&self) -> Result<(), String> {
+        let ready_by = Instant::now() + Duration::from_secs_f64(self.values().f64("ready_timeout"));
+        while !self.state.lock().unwrap().stage_z.is_finite() {
+            if Instant::now() > ready_by {
+                return Err("no stage/joint_states within ready_timeout: are gripper_sim and stage_controller running?".into());
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
         let until = Instant::now() + self.timeout();
         loop {
             let failure = self.state.lock().unwrap().sim_failure.clone();
