@@ -1,7 +1,6 @@
 """The node suite against real rclpy (Jazzy, Fast DDS): graph, topics, services, parameters,
 the grip cycle against sim_core, namespaces, latched state, markers (issue 6)."""
 
-import math
 import os
 import re
 import subprocess
@@ -94,11 +93,6 @@ def level(status):
 
 def full(ns, name):
     return name if name.startswith("/") else f"{ns}/{name}"
-
-
-def type_string(cls):
-    mod = cls.__module__.split(".")[0]
-    return f"{mod}/{cls.__module__.split('.')[1].strip('_')}/{cls.__name__}"
 
 
 def type_name(cls):
@@ -204,7 +198,6 @@ def test_a_message_of_every_published_topic_arrives_and_decodes(ros, suite):
     assert got["/gripper/grip/phase"].data == "done"
     assert got["/gripper/load_cell/wrench"].header.frame_id == "gripper"
     diag = got["/diagnostics"].status[0]
-    keys = {kv.key for kv in diag.values}
     print("diagnostics:", diag.name, diag.message, {kv.key: kv.value for kv in diag.values})
     assert diag.name.startswith("/gripper/")
 

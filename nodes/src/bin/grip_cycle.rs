@@ -23,7 +23,7 @@ use msgs::builtin_interfaces::Duration as RosDuration;
 use msgs::diagnostic_msgs::DiagnosticArray;
 use msgs::geometry_msgs::WrenchStamped;
 use msgs::sensor_msgs::{FluidPressure, JointState};
-use msgs::std_msgs::{Bool, Float64, String as RosString};
+use msgs::std_msgs::{Bool, String as RosString};
 use msgs::std_srvs::{Trigger, TriggerResponse};
 use msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
 use nodes::params::{Kind, ParamSpec, Values};
@@ -155,7 +155,6 @@ async fn run() -> Result<(), NodeError> {
         b.publisher::<JointTrajectory>("stage/joint_trajectory", qos::command())?;
     let estimate_sub = b.subscription::<WrenchStamped>("force/estimate", qos::stream())?;
     let contact_sub = b.subscription::<Bool>("force/contact", qos::stream())?;
-    let holding_sub = b.subscription::<Float64>("force/holding_force", qos::latched())?;
     let joint_sub = b.subscription::<JointState>("stage/joint_states", qos::stream())?;
     let pressure_sub = b.subscription::<FluidPressure>("vacuum/pressure", qos::stream())?;
     let diag_sub = b.subscription::<DiagnosticArray>("/diagnostics", qos::status())?;
@@ -225,7 +224,6 @@ async fn run() -> Result<(), NodeError> {
             }
         });
     }
-    on_message(holding_sub, |_m: Float64| {});
     {
         let c = cycle.clone();
         on_message(joint_sub, move |m: JointState| {
@@ -275,7 +273,7 @@ async fn run() -> Result<(), NodeError> {
                     s.abort = false;
                 }
                 let r = c.measure().await;
-                c.finish(r, "done").await
+                c.finish(r).await
             }
         });
     }
@@ -314,7 +312,7 @@ async fn run() -> Result<(), NodeError> {
                         c.state.lock().unwrap().mode = Mode::Held;
                         trigger_response(true, msg)
                     }
-                    Err(why) => c.finish(Err(why), "idle").await,
+                    Err(why) => c.finish(Err(why)).await,
                 }
             }
         });
@@ -553,18 +551,16 @@ impl Cycle {
         let end = self.move_to(out, v.f64("pull_speed"))?;
         let window = v.f64("release_window");
         let node = self.node.clone();
-        let released = self
-            .wait(end + 1.0, deadline, |s| {
-                (s.contact_in_pull && !s.contact && node.now() - s.last_contact_time >= window)
-                    || (s.stage_z - out).abs() < 1e-6
-            })
-            .await?;
+        self.wait(end + 1.0, deadline, |s| {
+            (s.contact_in_pull && !s.contact && node.now() - s.last_contact_time >= window)
+                || (s.stage_z - out).abs() < 1e-6
+        })
+        .await?;
         let (peak, contact_in_pull, first_contact) = {
             let mut s = self.state.lock().unwrap();
             s.tracking = false;
             (s.peak, s.contact_in_pull, s.first_contact)
         };
-        let _ = released;
         mark("done", self);
         self.call(&self.vent, "vacuum/vent").await?;
         self.move_to(start, v.f64("pull_speed"))?;
@@ -589,7 +585,7 @@ impl Cycle {
     }
 
     /// Ends a cycle: publishes the phase, on failure vents and stops the stage.
-    async fn finish(&self, r: Result<String, String>, done_phase: &str) -> TriggerResponse {
+    async fn finish(&self, r: Result<String, String>) -> TriggerResponse {
         let out = match r {
             Ok(msg) => {
                 self.node.log(LogLevel::Info, &msg);
@@ -604,7 +600,6 @@ impl Cycle {
                 trigger_response(false, format!("failed: {why}"))
             }
         };
-        let _ = done_phase;
         let mut s = self.state.lock().unwrap();
         s.mode = Mode::Idle;
         s.tracking = false;
