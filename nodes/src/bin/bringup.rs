@@ -90,6 +90,7 @@ async fn run() -> Result<i32, NodeError> {
         names.push("bag_recorder"); // first, so it sees the first samples
     }
     names.extend(NODES);
+    ensure_built(&bin_dir, &names)?;
     for name in names {
         let mut args: Vec<String> = vec![
             "--ros-args".into(),
@@ -225,6 +226,41 @@ async fn run() -> Result<i32, NodeError> {
         }
     }
     Ok(code)
+}
+
+/// `cargo run --bin bringup` builds bringup alone: on a fresh clone the nodes it starts are not
+/// there yet. Builds them (the `nodes` package, same profile) with the cargo that built bringup.
+fn ensure_built(bin_dir: &std::path::Path, names: &[&str]) -> Result<(), NodeError> {
+    let missing: Vec<&str> = names
+        .iter()
+        .chain(["bag_plot"].iter())
+        .filter(|n| !bin_dir.join(n).exists())
+        .copied()
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    eprintln!(
+        "bringup: building the node binaries ({} not in {})",
+        missing.join(", "),
+        bin_dir.display()
+    );
+    let release = bin_dir.ends_with("release");
+    let mut cmd = std::process::Command::new(env!("CARGO"));
+    cmd.args(["build", "-p", "nodes", "--bins", "--manifest-path"])
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml"));
+    if release {
+        cmd.arg("--release");
+    }
+    let status = cmd
+        .status()
+        .map_err(|e| NodeError::Args(format!("building the nodes: {e}")))?;
+    if !status.success() {
+        return Err(NodeError::Args(format!(
+            "building the nodes failed ({status})"
+        )));
+    }
+    Ok(())
 }
 
 /// SIGINT to every child still running (the recorder last, so it records the shutdown), then
