@@ -538,3 +538,31 @@ def test_a_node_can_be_renamed(ros, start_suite):
     wait_for_service_listed(ros, "/gripper2/pump/get_parameters")
     values = get_params(ros, "/gripper2/pump", ["max_vacuum"])
     assert values[0].double_value == 90000.0
+
+
+def jamgrip_coarse(scene):
+    out = subprocess.run(
+        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", "coarse",
+         "--scene", os.path.join(REPO, "params", f"{scene}.yaml")],
+        capture_output=True, text=True, check=True,
+    ).stdout
+    return float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
+
+
+def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
+    # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled.
+    start_suite(ns="/coarse", params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
+                                                      "max_real_time_factor": 0.0}})
+    wait_for_nodes(ros, "/coarse", NODES)
+    t = time.time()
+    r = run_cycle(ros, "/coarse", timeout=900.0)
+    wall = time.time() - t
+    assert r.success, r.message
+    node_force = holding_force(r)
+    reference = jamgrip_coarse("gripper_glass")
+    # 2 % of the reference, or the force estimator's contact threshold (0.05 N) when the
+    # reference is below it (the DEM holds nothing here: issue 4).
+    tol = max(0.02 * abs(reference), 0.05)
+    print(f"coarse glass: nodes {node_force:.6f} N in {wall:.0f} s wall (packing included), "
+          f"jamgrip grip --fidelity coarse {reference:.6f} N, tolerance {tol:.3f} N")
+    assert abs(node_force - reference) <= tol
