@@ -266,7 +266,8 @@ impl NodeBuilder {
             .map_err(|e| NodeError::Ros(format!("client {name}: {e:?}")))
     }
 
-    /// Starts the spinner, the parameter services and the clock; returns the running node.
+    /// Starts the parameter services, the `ros_discovery_info` announcer and the clock; returns
+    /// the running node.
     pub fn start(self) -> Result<Arc<RosNode>, NodeError> {
         // No ros2-client Spinner: it subscribes `/clock` as builtin_interfaces/msg/Time, which
         // would put a second, wrong type on `/clock` in every graph listing (ros2 topic list -t

@@ -139,10 +139,10 @@ def get_params(ros, node_fqn, names):
     return r.values
 
 
-def jamgrip_analytic(scene="gripper_eps"):
-    """sim_core's own analytic grip (`jamgrip grip`), the reference of the node suite."""
+def jamgrip_grip(fidelity, scene):
+    """sim_core's own grip (`jamgrip grip`), the reference of the node suite: holding force, N."""
     out = subprocess.run(
-        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", "analytic",
+        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", fidelity,
          "--scene", os.path.join(REPO, "params", f"{scene}.yaml")],
         capture_output=True, text=True, check=True,
     ).stdout
@@ -319,7 +319,7 @@ def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, sui
 
 
 def test_the_grip_matches_sim_core_and_does_not_depend_on_the_wall_clock(ros, suite):
-    reference = jamgrip_analytic()
+    reference = jamgrip_grip("analytic", "gripper_eps")
     forces = {}
     for rtf in (1.0, 0.0):
         assert set_params(ros, "/gripper/gripper_sim", max_real_time_factor=rtf)[0].successful
@@ -540,15 +540,6 @@ def test_a_node_can_be_renamed(ros, start_suite):
     assert values[0].double_value == 90000.0
 
 
-def jamgrip_coarse(scene):
-    out = subprocess.run(
-        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", "coarse",
-         "--scene", os.path.join(REPO, "params", f"{scene}.yaml")],
-        capture_output=True, text=True, check=True,
-    ).stdout
-    return float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
-
-
 def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
     # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled.
     start_suite(ns="/coarse", params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
@@ -559,7 +550,7 @@ def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
     wall = time.time() - t
     assert r.success, r.message
     node_force = holding_force(r)
-    reference = jamgrip_coarse("gripper_glass")
+    reference = jamgrip_grip("coarse", "gripper_glass")
     # 2 % of the reference, or the force estimator's contact threshold (0.05 N) when the
     # reference is below it (the DEM holds nothing here: issue 4).
     tol = max(0.02 * abs(reference), 0.05)
