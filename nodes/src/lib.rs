@@ -30,9 +30,48 @@ pub enum NodeError {
     Scene(String),
 }
 
+/// A node binary's `main`: runs `node` on a tokio runtime with `worker_threads` workers until it
+/// returns or SIGINT/SIGTERM arrives, then shuts the runtime down and exits (status 0, or 2 with
+/// the error printed).
+///
+/// The shutdown drops every task of the node and with them its publishers, subscriptions and
+/// DDS participant, so rustdds announces on the wire that they are gone (endpoint and participant
+/// disposes): peers forget the node at once instead of at its lease (50 s for rustdds), during
+/// which their reliable writers would keep waiting on acknowledgements from its readers. Blocking
+/// work still running (a DEM packing) gets `SHUTDOWN_GRACE`, then the process exits regardless.
+pub fn run_node(
+    worker_threads: usize,
+    node: impl std::future::Future<Output = Result<(), NodeError>>,
+) -> ! {
+    run_to_completion(worker_threads, until_signal(node))
+}
+
+/// [`run_node`] for a node that handles SIGINT/SIGTERM itself (the recorder closes its bag
+/// first): runs `node` to its end, then the same shutdown and exit.
+pub fn run_to_completion(
+    worker_threads: usize,
+    node: impl std::future::Future<Output = Result<(), NodeError>>,
+) -> ! {
+    const SHUTDOWN_GRACE: std::time::Duration = std::time::Duration::from_secs(2);
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(worker_threads)
+        .enable_all()
+        .build()
+    {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("error: tokio runtime: {e}");
+            std::process::exit(2);
+        }
+    };
+    let result = runtime.block_on(node);
+    runtime.shutdown_timeout(SHUTDOWN_GRACE);
+    exit_on_error(result)
+}
+
 /// Ends a node's `main`: prints a start-up error with its cause and exits with status 2, or
 /// exits with 0 at once (not waiting for blocking work such as a DEM packing in progress).
-pub fn exit_on_error(r: Result<(), NodeError>) {
+pub fn exit_on_error(r: Result<(), NodeError>) -> ! {
     if let Err(e) = r {
         eprintln!("error: {e}");
         std::process::exit(2);

@@ -97,6 +97,11 @@ impl NodeBuilder {
         cross_check: Option<CrossCheck>,
         args: RosArgs,
     ) -> Result<NodeBuilder, NodeError> {
+        // DDS diagnostics (rustdds logs through `log`) go to stderr: errors only unless
+        // RUST_LOG asks for more, e.g. RUST_LOG=rustdds=info.
+        let _ =
+            env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("error"))
+                .try_init();
         if std::env::var_os("ROS_DISTRO").is_none() {
             // ros2-client warns without it; the suite speaks Jazzy.
             std::env::set_var("ROS_DISTRO", "jazzy");

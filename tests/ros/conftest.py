@@ -15,12 +15,20 @@ import pytest
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 BIN_DIR = os.environ.get("JAMGRIP_BIN_DIR", os.path.join(REPO, "target", "release"))
+# One node at a time, as bringup starts them (nodes/src/bin/bringup.rs, START_GAP).
+STAGGER = float(os.environ.get("JAMGRIP_STAGGER", "0.3"))
 NODES = ["gripper_sim", "vacuum_controller", "stage_controller", "force_estimator", "grip_cycle"]
 
 # One random domain for the whole run, set before rclpy is initialised.
 DOMAIN = int(os.environ.get("JAMGRIP_TEST_DOMAIN", random.randint(1, 200)))
 os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
+# For tests that kill nodes with SIGKILL: a killed node cannot tell its peers it is gone, so its
+# readers stay matched until its lease ends (50 s for rustdds), and reliable writers of later
+# tests on the same topics would wait on their acknowledgements. Such tests run in this domain.
+ISOLATED_DOMAIN = DOMAIN + 1
 os.environ.setdefault("ROS_DISTRO", "jazzy")
+# The nodes log rustdds warnings too (quiet when all is well), so a failure's log shows DDS trouble.
+os.environ.setdefault("RUST_LOG", "warn")
 
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -49,9 +57,21 @@ class Suite:
                 args += ["-r", r]
             log = open(os.path.join(log_dir, f"{ns.strip('/').replace('/', '_')}_{name}.log"), "w")
             self.procs[name] = (subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent), log)
+            time.sleep(STAGGER)
 
     def alive(self):
         return {n: p.poll() is None for n, (p, _) in self.procs.items()}
+
+    def dead(self):
+        """Nodes that have exited, with their exit status and the end of their log."""
+        out = []
+        for name, (p, log) in self.procs.items():
+            if p.poll() is not None:
+                log.flush()
+                with open(log.name) as f:
+                    tail = f.read()[-2000:]
+                out.append(f"{self.ns}/{name} exited with status {p.returncode}; its log ends:\n{tail}")
+        return out
 
     def stop(self):
         for p, _ in self.procs.values():
@@ -83,11 +103,13 @@ def ros():
 
 
 def _dump_logs(path):
+    """Prints what the nodes logged that points at a fault: panics, errors, DDS warnings."""
     for f in sorted(os.listdir(path)):
         if f.endswith(".log"):
-            text = open(os.path.join(path, f)).read()
-            if "panicked" in text or "error:" in text:
-                print(f"--- {f} ---\n{text[-3000:]}")
+            lines = open(os.path.join(path, f)).read().splitlines()
+            bad = [l for l in lines if "panicked" in l or "error" in l.lower() or " WARN " in l]
+            if bad:
+                print(f"--- {f} ({len(bad)} lines of {len(lines)}) ---\n" + "\n".join(bad[-40:]))
 
 
 @pytest.fixture(scope="module")
@@ -100,6 +122,16 @@ def suite(ros, tmp_path_factory):
     yield s
     s.stop()
     _dump_logs(path)
+
+
+@pytest.fixture(autouse=True)
+def _nodes_stay_up(request):
+    """After every test that used the shared suite: each of its nodes is still running (a node
+    that died would make every later test fail for a reason they cannot show)."""
+    yield
+    if "suite" in request.fixturenames:
+        dead = request.getfixturevalue("suite").dead()
+        assert not dead, "\n".join(dead)
 
 
 @pytest.fixture
@@ -132,7 +164,7 @@ def spin_until(node, cond, timeout, what="condition"):
         rclpy.spin_once(node, timeout_sec=0.01)
     if cond():
         return True
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+    raise AssertionError(f"timed out after {timeout} s waiting for {what() if callable(what) else what}")
 
 
 _CLIENTS = {}

@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import yaml
-from conftest import BIN_DIR, DOMAIN, REPO, _die_with_parent, spin_until
+from conftest import BIN_DIR, ISOLATED_DOMAIN, REPO, _die_with_parent, spin_until
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
@@ -126,7 +126,8 @@ def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp
 
 
 def start_sim_and_recorder(bag, extra=()):
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    """A simulation and a recorder by themselves in ISOLATED_DOMAIN (they get killed)."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(ISOLATED_DOMAIN))
     sim = subprocess.Popen([os.path.join(BIN_DIR, "gripper_sim"), "--ros-args", "-r", "__ns:=/bagtest",
                             "-p", "marker_period:=0.05"],
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, preexec_fn=_die_with_parent)

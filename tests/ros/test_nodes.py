@@ -3,6 +3,7 @@ the grip cycle against sim_core, namespaces, latched state, markers (issue 6).""
 
 import os
 import re
+import signal
 import subprocess
 import time
 
@@ -444,11 +445,10 @@ def test_namespaces_move_every_name_and_two_grippers_do_not_cross_talk(ros, star
         wait_for_nodes(ros, ns, NODES)
         for name in SERVICES:
             wait_for_service_listed(ros, f"{ns}/{name}")
-    topics = dict(ros.get_topic_names_and_types())
-    for ns in ("/left_gripper", "/right_gripper"):
-        for name in list(PUBLISHED) + list(SUBSCRIBED):
-            if not name.startswith("/"):
-                assert f"{ns}/{name}" in topics, (ns, name)
+    wanted = [f"{ns}/{name}" for ns in ("/left_gripper", "/right_gripper")
+              for name in list(PUBLISHED) + list(SUBSCRIBED) if not name.startswith("/")]
+    missing = lambda: [t for t in wanted if t not in dict(ros.get_topic_names_and_types())]
+    spin_until(ros, lambda: not missing(), 20.0, lambda: f"every namespaced topic (missing {missing()})")
     phases = {"/left_gripper": [], "/right_gripper": []}
     subs = [ros.create_subscription(String, f"{ns}/grip/phase", lambda m, ns=ns: phases[ns].append(m.data), LATCHED)
             for ns in phases]
@@ -542,8 +542,9 @@ def test_a_node_can_be_renamed(ros, start_suite):
 
 def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
     # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled.
-    start_suite(ns="/coarse", params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
-                                                      "max_real_time_factor": 0.0}})
+    start_suite(ns="/coarse", remaps=["/clock:=/coarse/clock"],
+                params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
+                                        "max_real_time_factor": 0.0}})
     wait_for_nodes(ros, "/coarse", NODES)
     t = time.time()
     r = run_cycle(ros, "/coarse", timeout=900.0)
@@ -557,3 +558,35 @@ def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
     print(f"coarse glass: nodes {node_force:.6f} N in {wall:.0f} s wall (packing included), "
           f"jamgrip grip --fidelity coarse {reference:.6f} N, tolerance {tol:.3f} N")
     assert abs(node_force - reference) <= tol
+
+
+def test_a_node_stopped_with_sigint_releases_its_peers_at_once(ros, start_suite):
+    # A stopped node must tell its peers that its readers are gone. If it does not, they stay
+    # matched for its lease (50 s), and the simulation's reliable writers (/clock and the load
+    # cell at 1 kHz) fill their windows of unacknowledged samples in about 8 s, after which
+    # every write waits 100 ms: the lockstep clock all but stops (measured: 0 Hz in the 2 s
+    # window after a SIGKILL, which cannot tell anyone).
+    ns = "/sigint"
+    remap = [f"/clock:={ns}/clock"]
+    start_suite(ns=ns, nodes=["gripper_sim", "stage_controller", "vacuum_controller"], remaps=remap)
+    estimator = start_suite(ns=ns, nodes=["force_estimator"], remaps=remap)
+    wait_for_nodes(ros, ns, ["gripper_sim", "stage_controller", "vacuum_controller", "force_estimator"])
+    ticks = []
+    sub = ros.create_subscription(Clock, f"{ns}/clock", lambda m: ticks.append(m), 1000)
+
+    def rate():
+        start = len(ticks)
+        spin_for(ros, 2.0)
+        return (len(ticks) - start) / 2.0
+
+    spin_for(ros, 3.0)
+    before = rate()
+    p, _ = estimator.procs["force_estimator"]
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=10) == 0
+    spin_for(ros, 12.0)  # past the 8192 samples a stale reader would leave unacknowledged
+    after = rate()
+    ros.destroy_subscription(sub)
+    print(f"{ns}/clock: {before:.0f} Hz before, {after:.0f} Hz 12 s after the force estimator stopped "
+          f"(0 Hz if its readers were still matched)")
+    assert before > 500 and after > 0.8 * before

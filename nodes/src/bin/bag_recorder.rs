@@ -13,7 +13,7 @@ use msgs::Message;
 use nodes::bag::{qos_yaml, to_cdr, BagOptions, BagWriter, TopicSpec};
 use nodes::params::{Kind, ParamSpec};
 use nodes::ros::{on_message, wall_seconds, LogLevel, NodeBuilder};
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 use ros2_client::ParameterValue;
 
 /// The contract's topics (DESIGN.md section 4) and their types; latched ones are transient-local.
@@ -56,9 +56,8 @@ fn specs() -> Vec<ParamSpec> {
     ]
 }
 
-#[tokio::main]
-async fn main() {
-    exit_on_error(run().await);
+fn main() {
+    nodes::run_to_completion(2, run())
 }
 
 fn stamp_ns(t: &msgs::builtin_interfaces::Time) -> u64 {

@@ -47,6 +47,9 @@ struct Cli {
     max_real_time_factor: Option<f64>,
 }
 
+/// Pause after starting each child before the next (see the start loop).
+const START_GAP: Duration = Duration::from_millis(300);
+
 const NODES: [&str; 5] = [
     "gripper_sim",
     "vacuum_controller",
@@ -121,9 +124,10 @@ async fn run() -> Result<i32, NodeError> {
             .spawn()
             .map_err(|e| NodeError::Args(format!("starting {name}: {e}")))?;
         children.push((name.to_string(), child));
-        if name == "bag_recorder" {
-            tokio::time::sleep(Duration::from_millis(500)).await;
-        }
+        // One node at a time: a node's endpoints announced while other participants discover
+        // each other in a burst were seen missing for good from a Fast DDS peer's graph
+        // (README, "Known interop limits"); a pause per node lets each burst settle.
+        tokio::time::sleep(START_GAP).await;
     }
     eprintln!(
         "bringup: started {} in {ns}",

@@ -14,7 +14,7 @@ use msgs::std_srvs::Trigger;
 use nodes::force::ForceEstimator;
 use nodes::params::{Kind, ParamSpec};
 use nodes::ros::{on_message, serve, trigger_response, LogLevel, NodeBuilder};
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 
 fn specs() -> Vec<ParamSpec> {
     vec![
@@ -41,9 +41,8 @@ fn v3(a: [f64; 3]) -> Vector3 {
     }
 }
 
-#[tokio::main]
-async fn main() {
-    exit_on_error(nodes::until_signal(run()).await);
+fn main() {
+    nodes::run_node(2, run())
 }
 
 struct State {

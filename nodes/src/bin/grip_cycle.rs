@@ -31,7 +31,7 @@ use nodes::ros::{
     call_trigger, header, on_message, serve, trigger_response, LogLevel, NodeBuilder, RosNode,
     TriggerClient,
 };
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 
 fn specs() -> Vec<ParamSpec> {
     vec![
@@ -143,9 +143,8 @@ struct Cycle {
     stage_stop: TriggerClient,
 }
 
-#[tokio::main]
-async fn main() {
-    exit_on_error(nodes::until_signal(run()).await);
+fn main() {
+    nodes::run_node(2, run())
 }
 
 async fn run() -> Result<(), NodeError> {

@@ -33,7 +33,7 @@ use nodes::plant::{load_scene, Plant};
 use nodes::ros::{
     diagnostic, header, on_message, serve, trigger_response, LogLevel, NodeBuilder, RosNode,
 };
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 use sim_core::grip::Fidelity;
 
 const FRAME: &str = "gripper";
@@ -127,9 +127,8 @@ struct Sim {
     diagnostics_due: bool,
 }
 
-#[tokio::main(flavor = "multi_thread", worker_threads = 2)]
-async fn main() {
-    exit_on_error(nodes::until_signal(run()).await);
+fn main() {
+    nodes::run_node(2, run())
 }
 
 fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {

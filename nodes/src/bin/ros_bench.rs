@@ -13,11 +13,10 @@ use std::time::{Duration, Instant};
 use msgs::geometry_msgs::{Wrench, WrenchStamped};
 use msgs::std_srvs::Trigger;
 use nodes::ros::{header, serve, trigger_response, wall_seconds, NodeBuilder};
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 
-#[tokio::main]
-async fn main() {
-    exit_on_error(nodes::until_signal(run()).await);
+fn main() {
+    nodes::run_node(2, run())
 }
 
 async fn run() -> Result<(), NodeError> {

@@ -21,7 +21,7 @@ use nodes::ros::{
     diagnostic, header, on_message, serve, trigger_response, LogLevel, NodeBuilder, Ticker,
 };
 use nodes::stage::{Stage, StageLimits};
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 
 /// The joint's name in JointState and JointTrajectory.
 const JOINT: &str = "stage_z";
@@ -81,9 +81,8 @@ fn limits(v: &Values) -> StageLimits {
     }
 }
 
-#[tokio::main]
-async fn main() {
-    exit_on_error(nodes::until_signal(run()).await);
+fn main() {
+    nodes::run_node(2, run())
 }
 
 async fn run() -> Result<(), NodeError> {

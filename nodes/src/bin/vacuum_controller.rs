@@ -11,7 +11,7 @@ use msgs::std_srvs::Trigger;
 use nodes::params::{Kind, ParamSpec, Values};
 use nodes::ros::{header, serve, trigger_response, LogLevel, NodeBuilder, Ticker};
 use nodes::vacuum::{Mode, Pump, PumpSpec};
-use nodes::{exit_on_error, qos, NodeError};
+use nodes::{qos, NodeError};
 
 fn specs() -> Vec<ParamSpec> {
     vec![
@@ -51,9 +51,8 @@ fn pump_spec(v: &Values) -> PumpSpec {
     }
 }
 
-#[tokio::main]
-async fn main() {
-    exit_on_error(nodes::until_signal(run()).await);
+fn main() {
+    nodes::run_node(2, run())
 }
 
 async fn run() -> Result<(), NodeError> {
