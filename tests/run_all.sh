@@ -42,4 +42,4 @@ cargo test --release --workspace --locked
 # ROS_DOMAIN_ID, driven from pytest + rclpy (tests/ros/test_*.py).
 # The bench profile is the one `cargo test --release` builds with: the dependencies are reused.
 cargo build --profile bench --locked -p nodes -p sim_core --bins
-"$VENV/bin/python" -m pytest -q -ra tests/ros
+"$VENV/bin/python" -m pytest -q -ra --durations=12 tests/ros

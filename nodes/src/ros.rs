@@ -98,10 +98,14 @@ impl NodeBuilder {
         args: RosArgs,
     ) -> Result<NodeBuilder, NodeError> {
         // DDS diagnostics (rustdds logs through `log`) go to stderr: errors only unless
-        // RUST_LOG asks for more, e.g. RUST_LOG=rustdds=info.
-        let _ =
-            env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("error"))
-                .try_init();
+        // RUST_LOG asks for more, e.g. RUST_LOG=rustdds=info. Without RUST_LOG, rustdds's
+        // `pubsub` module is silenced: at a clean shutdown the participant stops before
+        // ros2-client's own writers are dropped, and each of those reports "Cannot remove
+        // Writer ... Disconnected" at error level (nobody is left to tell; nothing is wrong).
+        let _ = env_logger::Builder::from_env(
+            env_logger::Env::default().default_filter_or("error,rustdds::dds::pubsub=off"),
+        )
+        .try_init();
         if std::env::var_os("ROS_DISTRO").is_none() {
             // ros2-client warns without it; the suite speaks Jazzy.
             std::env::set_var("ROS_DISTRO", "jazzy");

@@ -109,6 +109,14 @@ pub enum SimError {
         ratio: f64,
         limit: f64,
     },
+    /// The total mechanical energy rose beyond the divergence detector's limit in a world that
+    /// can only lose energy: the integration is unstable (time step too large for the stiffness).
+    #[error(
+        "diverging at step {step}: the total energy rose by {gained:.3e} J, beyond the limit \
+         {limit:.3e} J of a world that can only lose energy (time step too large for the contact \
+         stiffness)"
+    )]
+    EnergyGrowth { step: u64, gained: f64, limit: f64 },
     /// The world already failed; it must be rebuilt before it steps again.
     #[error("the simulation failed earlier ({0}); rebuild it before stepping")]
     AlreadyFailed(Box<SimError>),
@@ -186,6 +194,20 @@ pub(crate) fn check_index(
 /// `value > 0`, finite.
 pub(crate) fn check_positive(field: &str, value: f64) -> Result<f64, ConfigError> {
     check_range(field, value, 0.0, true, f64::INFINITY, true, "(0, inf)")
+}
+
+/// A count of at least 1 (steps between checks and the like).
+pub(crate) fn check_at_least_one(field: &str, value: u64) -> Result<u64, ConfigError> {
+    check_range(
+        field,
+        value as f64,
+        1.0,
+        false,
+        f64::INFINITY,
+        true,
+        "[1, inf)",
+    )?;
+    Ok(value)
 }
 
 /// `value >= 0`, finite.

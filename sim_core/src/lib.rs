@@ -13,5 +13,6 @@ pub mod error;
 pub mod grip;
 pub mod membrane;
 pub mod scene;
+pub mod stability;
 
 pub use error::{ConfigError, SimError};

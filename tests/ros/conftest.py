@@ -28,7 +28,7 @@ os.environ["ROS_DOMAIN_ID"] = str(DOMAIN)
 ISOLATED_DOMAIN = DOMAIN + 1
 os.environ.setdefault("ROS_DISTRO", "jazzy")
 # The nodes log rustdds warnings too (quiet when all is well), so a failure's log shows DDS trouble.
-os.environ.setdefault("RUST_LOG", "warn")
+os.environ.setdefault("RUST_LOG", "warn,rustdds::dds::pubsub=off")
 
 import rclpy  # noqa: E402
 from rclpy.node import Node  # noqa: E402

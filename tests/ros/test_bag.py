@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import yaml
-from conftest import BIN_DIR, ISOLATED_DOMAIN, REPO, _die_with_parent, spin_until
+from conftest import BIN_DIR, DOMAIN, ISOLATED_DOMAIN, REPO, _die_with_parent, spin_until
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory

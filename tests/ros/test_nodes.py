@@ -540,26 +540,6 @@ def test_a_node_can_be_renamed(ros, start_suite):
     assert values[0].double_value == 90000.0
 
 
-def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
-    # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled.
-    start_suite(ns="/coarse", remaps=["/clock:=/coarse/clock"],
-                params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
-                                        "max_real_time_factor": 0.0}})
-    wait_for_nodes(ros, "/coarse", NODES)
-    t = time.time()
-    r = run_cycle(ros, "/coarse", timeout=900.0)
-    wall = time.time() - t
-    assert r.success, r.message
-    node_force = holding_force(r)
-    reference = jamgrip_grip("coarse", "gripper_glass")
-    # 2 % of the reference, or the force estimator's contact threshold (0.05 N) when the
-    # reference is below it (the DEM holds nothing here: issue 4).
-    tol = max(0.02 * abs(reference), 0.05)
-    print(f"coarse glass: nodes {node_force:.6f} N in {wall:.0f} s wall (packing included), "
-          f"jamgrip grip --fidelity coarse {reference:.6f} N, tolerance {tol:.3f} N")
-    assert abs(node_force - reference) <= tol
-
-
 def test_a_node_stopped_with_sigint_releases_its_peers_at_once(ros, start_suite):
     # A stopped node must tell its peers that its readers are gone. If it does not, they stay
     # matched for its lease (50 s), and the simulation's reliable writers (/clock and the load

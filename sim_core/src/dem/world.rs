@@ -49,6 +49,15 @@ pub struct DemSettings {
     pub impact_velocity: f64,
     /// Worker threads for the force computation. Results are bit-identical for a fixed count.
     pub threads: usize,
+    /// Divergence detector: the largest rise of the total mechanical energy
+    /// ([`DemWorld::total_energy`]) over its value at build, J, before the run stops with
+    /// [`SimError::EnergyGrowth`]. `None`: off. Only for worlds whose energy cannot rise
+    /// physically (no membranes, no kinematic spheres: the contacts dissipate, walls are fixed).
+    /// Valid: (0, inf).
+    pub energy_growth_limit: Option<f64>,
+    /// Steps between two energy checks of the divergence detector (checked when a `run` ends,
+    /// once at least this many steps have passed). Valid: >= 1.
+    pub energy_check_every: u64,
     /// Renumber the spheres along a Morton curve every this many neighbour builds (0: never).
     /// Keeps the force loop cache-friendly in large packings; sphere `i` of
     /// [`DemWorld::particles`] is then the one with original index `particles().id[i]`.
@@ -66,6 +75,8 @@ impl Default for DemSettings {
             overlap_policy: OverlapPolicy::Flag,
             impact_velocity: 1.0,
             threads: 1,
+            energy_growth_limit: None,
+            energy_check_every: 100,
             spatial_sort_every: 0,
         }
     }
@@ -148,6 +159,10 @@ pub struct DemWorld {
     pool: Option<rayon::ThreadPool>,
     diagnostics: Diagnostics,
     failed: Option<SimError>,
+    /// Total energy at build, J (the divergence detector's reference).
+    initial_energy: f64,
+    /// Step of the last energy check.
+    energy_checked_at: u64,
     /// Set when the integrator wrote a non-finite component this step.
     state_bad: bool,
     /// The first non-finite membrane vertex written: (membrane, vertex, quantity).
@@ -191,6 +206,17 @@ impl DemWorld {
             check_positive(&format!("objects[{k}].radius"), o.radius)?;
             check_material(&format!("objects[{k}].material"), o.material, &table)?;
         }
+        if let Some(limit) = settings.energy_growth_limit {
+            check_positive("energy_growth_limit", limit)?;
+            if !(membranes.is_empty() && objects.is_empty()) {
+                return Err(ConfigError::OutOfRange {
+                    field: "energy_growth_limit".into(),
+                    value: limit,
+                    valid: "unset in scenes with membranes or kinematic spheres (they do work)",
+                });
+            }
+        }
+        crate::error::check_at_least_one("energy_check_every", settings.energy_check_every)?;
         if !(membranes.is_empty() && objects.is_empty()) && settings.spatial_sort_every != 0 {
             return Err(ConfigError::OutOfRange {
                 field: "spatial_sort_every".into(),
@@ -273,6 +299,8 @@ impl DemWorld {
             pool,
             diagnostics: Diagnostics::default(),
             failed: None,
+            initial_energy: 0.0,
+            energy_checked_at: 0,
             state_bad: false,
             vertex_bad: None,
             boundaries: Boundaries::new(membranes, objects, n),
@@ -286,6 +314,7 @@ impl DemWorld {
         world
             .check_state()
             .map_err(|e| ConfigError::InvalidInitialState(e.to_string()))?;
+        world.initial_energy = world.total_energy();
         Ok(world)
     }
 
@@ -318,7 +347,28 @@ impl DemWorld {
             self.advance()?;
         }
         self.synchronize();
-        self.check_state()
+        self.check_state()?;
+        self.check_energy()
+    }
+
+    /// The divergence detector ([`DemSettings::energy_growth_limit`]), at a synchronised state.
+    fn check_energy(&mut self) -> Result<(), SimError> {
+        let Some(limit) = self.settings.energy_growth_limit else {
+            return Ok(());
+        };
+        if self.step < self.energy_checked_at + self.settings.energy_check_every {
+            return Ok(());
+        }
+        self.energy_checked_at = self.step;
+        let gained = self.total_energy() - self.initial_energy;
+        if gained > limit || !gained.is_finite() {
+            return Err(SimError::EnergyGrowth {
+                step: self.step,
+                gained,
+                limit,
+            });
+        }
+        Ok(())
     }
 
     /// One step: the phases of velocity Verlet in leapfrog order.

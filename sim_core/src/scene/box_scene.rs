@@ -228,6 +228,9 @@ impl BoxSceneSpec {
             overlap_policy: OverlapPolicy::Flag,
             impact_velocity: check_positive("box_scene.impact_velocity", self.impact_velocity)?,
             threads: 1,
+            // No divergence detector in the benchmark scene: it runs the same work as LIGGGHTS.
+            energy_growth_limit: None,
+            energy_check_every: 100,
             spatial_sort_every: self.spatial_sort_every,
         };
         Ok(BoxScene {

@@ -119,6 +119,17 @@ enum Command {
         #[arg(long, default_value_t = 121)]
         resolution: usize,
     },
+    /// Where the DEM fails: a small drop scene over time step / critical step (0.05 to 2) and
+    /// particle E (1e5 to 1e10 Pa), each run classified by the truth (energy gain, non-finite
+    /// state, overlap beyond the valid range) and by the simulator's own detector.
+    StabilityMap {
+        /// Output directory.
+        #[arg(long, default_value = "results/stability-map")]
+        out: std::path::PathBuf,
+        /// Runs in parallel (each run is single-threaded).
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// One grip cycle of a gripping scene (paper section 3.2): holding force, phase times and
     /// diagnostics, one `key: value` per line.
     Grip {
@@ -207,6 +218,7 @@ enum Command {
 }
 
 mod grip_studies;
+mod stability_map;
 mod studies;
 
 fn main() -> ExitCode {
@@ -271,6 +283,7 @@ fn main() -> ExitCode {
         Command::CounterpressureMap { out, resolution } => {
             studies::counterpressure_map(&out, resolution)
         }
+        Command::StabilityMap { out, threads } => stability_map::stability_map(&out, threads),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
