@@ -1,6 +1,6 @@
 """A coarse DEM grip through the node suite, in a module of its own: the shared suite of
 test_nodes.py is not running then (its idle 1 kHz lockstep costs CPU the two DEM threads need;
-measured: 252 s beside it against 79 s alone)."""
+measured for this whole test, its jamgrip reference included: 252 s beside it, 131 s without)."""
 
 import time
 
