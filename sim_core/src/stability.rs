@@ -40,7 +40,7 @@ use crate::{ConfigError, SimError};
 pub const DETECTOR_ENERGY_EVERY: u64 = 100;
 
 /// How a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Outcome {
     /// Finite, no energy gain beyond the tolerance, overlaps inside the valid range.
     Stable,
@@ -230,15 +230,15 @@ impl DropScene {
             wall([0.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
             wall([0.0, side, 0.0], [0.0, -1.0, 0.0]),
         ];
+        let defaults = DemSettings::default();
+        let drop = drop_energy(&particles, defaults.gravity.norm(), self.radius);
         let settings = DemSettings {
             max_overlap_ratio: self.max_overlap_ratio,
             overlap_policy: OverlapPolicy::Flag,
             skin: 0.2 * self.radius,
-            energy_growth_limit: Some(
-                self.energy_tolerance * drop_energy(&particles, 9.81, self.radius),
-            ),
+            energy_growth_limit: Some(self.energy_tolerance * drop),
             energy_check_every: DETECTOR_ENERGY_EVERY,
-            ..DemSettings::default()
+            ..defaults
         };
         let mut world = DemWorld::new(particles, walls, table, settings)?;
         let critical = world.limits().critical();
