@@ -41,7 +41,13 @@ gripper_sim:
       object_radius: 0.01             # m, Table 2
       suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
-      time_step: null                 # default: 0.1 x the critical step
+      time_step: null                 # s; null: time_step_fraction x the critical step
+      time_step_fraction: null        # null: 0.1
+      process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
+      # The cheapest level within 15 % of full on the largest immersion force (jamgrip
+      # speed-accuracy --scene gripper_eps): coarse, 12.2 % at 5.5 s a cycle against full's 307 s
+      # (README, "Fidelity levels"). The holding force is 0 N at every DEM level (issue 4).
+      default_fidelity: coarse
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1
       settle:                         # the fill settles under gravity at ambient pressure

@@ -31,10 +31,16 @@ gripper_sim:
         density: 1000.0               # kg/m^3, latex
         spring_damping_ratio: 0.3
         bending_scale: 1.0            # x 12 D (Bridson bending, discrete-shell stiffness)
-      time_step: null                 # default: 0.1 x the critical step
+      time_step: null                 # s; null: time_step_fraction x the critical step
+      time_step_fraction: null        # null: 0.1 (stable to 0.2 here, fails at 0.4: results/speed-accuracy)
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1          # overlap / radius beyond which Hertz is not valid
       rest:
         kinetic_energy_ratio: 1.0e-6  # KE < ratio * N * dp * V_particle ...
         window: 0.002                 # s ... for this long
         max_time: 0.2                 # s of simulated time at most
+      bulk_poisson_ratio: 0.3         # the analytic level's Eq. 3 (drained nu of a granulate, as in the gripper scenes)
+      # The cheapest level within 15 % of full on the pressure at this E (jamgrip speed-accuracy
+      # --scene hollow_sphere): analytic, 12.5 % (README, "Fidelity levels"). The continuum model
+      # does not depend on E, so a sweep over E (--sweep) runs coarse (0.6 %).
+      default_fidelity: analytic

@@ -7,7 +7,7 @@
 
 use integration_tests::{effective_youngs, material, run_impact, settings, world};
 use sim_core::dem::timestep::{hertz_contact_time, hertz_max_overlap};
-use sim_core::dem::{Particles, PlaneWall, Vec3};
+use sim_core::dem::{DemSettings, Particles, PlaneWall, Vec3};
 
 const R: f64 = 0.002;
 const RHO: f64 = 2500.0;
@@ -141,4 +141,69 @@ fn restitution_error_converges_with_step() {
         mean > 0.8,
         "restitution error should fall at least linearly with dt, order {mean:.2}"
     );
+}
+
+/// Mass scaling (`DemWorld::scale_inertia`, the `coarse` level's saving in the quasi-static grip
+/// process): with the inertia x s the impact is that of a sphere s times heavier. For the Hertz
+/// law with the Tsuji damping the only time scale is `t_c ~ m*^(2/5)` (the damping scales with
+/// sqrt(m*)), so the damped impact's duration and peak overlap grow by exactly s^(2/5) and the
+/// restitution stays what the material says. Gravity is divided by s, so the weight does not
+/// change; the critical step grows by sqrt(s).
+#[test]
+fn mass_scaling_is_a_heavier_sphere_of_the_same_weight() {
+    let s = 100.0;
+    let (v, e) = (1.0, 0.5);
+    let (mut plain, _, _) = on_wall(v, e, 400.0);
+    let before = run_impact(&mut plain, 100_000);
+    let (mut w, _, _) = on_wall(v, e, 400.0);
+    let limits = w.limits();
+    w.scale_inertia(s).unwrap();
+    // The same steps per (longer) contact as the unscaled impact.
+    w.set_time_step(w.time_step() * s.powf(0.4), false).unwrap();
+    let after = run_impact(&mut w, 100_000);
+    let grow = s.powf(0.4);
+    let err_t = (after.duration / before.duration - grow).abs() / grow;
+    let err_d = (after.max_overlap / before.max_overlap - grow).abs() / grow;
+    let (e_before, e_after) = (before.v_after.z / v, after.v_after.z / v);
+    let rayleigh = w.limits().rayleigh / limits.rayleigh;
+    // The weight, in a world with gravity.
+    let mut p = Particles::default();
+    p.push(Vec3::new(0.0, 0.0, 0.01), R, RHO, 0);
+    let mut heavy = world(
+        p,
+        vec![],
+        material(E, NU, e, 0.0, RHO),
+        DemSettings {
+            time_step: Some(1e-6),
+            ..DemSettings::default()
+        },
+    );
+    let weight = heavy.particles().mass[0] * heavy.settings().gravity;
+    heavy.scale_inertia(s).unwrap();
+    let weight_scaled = heavy.particles().mass[0] * heavy.settings().gravity;
+    println!(
+        "mass x {s}: contact time {:.6e} -> {:.6e} s (x {:.5}, expected s^0.4 = {grow:.5}, rel err \
+         {err_t:.2e}), peak overlap x {:.5} (rel err {err_d:.2e}), restitution {e_before:.5} -> \
+         {e_after:.5}, weight {:.6e} -> {:.6e} N, Rayleigh step x {rayleigh:.6}; tolerance 1e-3",
+        before.duration,
+        after.duration,
+        after.duration / before.duration,
+        after.max_overlap / before.max_overlap,
+        weight.z,
+        weight_scaled.z,
+    );
+    assert!(err_t < 1e-3 && err_d < 1e-3);
+    assert!((e_after - e_before).abs() < 1e-3 * e_before);
+    assert!(weight.z < 0.0 && (weight_scaled.z - weight.z).abs() <= 1e-12 * weight.z.abs());
+    assert!((rayleigh - s.sqrt()).abs() < 1e-9);
+    // Bad factors are refused, naming the field and the range, and change nothing.
+    let mass = w.particles().mass[0];
+    for bad in [0.0, -1.0, f64::NAN, 1e7] {
+        let msg = w.scale_inertia(bad).unwrap_err().to_string();
+        assert!(
+            msg.contains("mass_scale") && msg.contains("[1e-6, 1e6]"),
+            "{msg}"
+        );
+    }
+    assert_eq!(w.particles().mass[0], mass);
 }

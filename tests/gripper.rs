@@ -59,6 +59,38 @@ fn bad_process_parameters_are_refused_before_anything_runs() {
 }
 
 #[test]
+fn bad_fidelity_fields_are_refused_with_the_field_and_range() {
+    type Break = fn(&mut GripperSpec);
+    let cases: [(&str, &str, Break); 4] = [
+        ("gripper.time_step_fraction", "(0, 1]", |s| {
+            s.time_step_fraction = Some(0.0)
+        }),
+        ("gripper.time_step_fraction", "null when", |s| {
+            s.time_step = Some(1e-6);
+            s.time_step_fraction = Some(0.2);
+        }),
+        ("gripper.process_mass_scale", "[1, 1e6]", |s| {
+            s.process_mass_scale = 0.5
+        }),
+        ("gripper.process_mass_scale", "[1, 1e6]", |s| {
+            s.process_mass_scale = f64::NAN
+        }),
+    ];
+    for (field, range, break_it) in cases {
+        let mut spec = scene("gripper_eps.yaml");
+        break_it(&mut spec);
+        let msg = spec
+            .grip(Fidelity::Medium, 1, &mut |_, _| {
+                panic!("the run must not start")
+            })
+            .expect_err("refused")
+            .to_string();
+        println!("{field}: {msg}");
+        assert!(msg.contains(field) && msg.contains(range), "{msg}");
+    }
+}
+
+#[test]
 fn analytic_fidelity_gives_eq_8_above_the_critical_friction_and_nothing_below() {
     let base = scene("gripper_eps.yaml");
     for mu in [

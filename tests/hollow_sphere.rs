@@ -74,4 +74,30 @@ fn invalid_scene_values_name_the_field() {
     spec.membrane.level = 12;
     let e = spec.validate().unwrap_err().to_string();
     assert!(e.contains("hollow_sphere.membrane.level"), "{e}");
+    // The fidelity fields: a step fraction outside (0, 1] or beside an absolute step, a bulk
+    // Poisson's ratio outside (-1, 0.5].
+    type Break = fn(&mut HollowSphereSpec);
+    let cases: [(&str, &str, Break); 4] = [
+        ("hollow_sphere.time_step_fraction", "(0, 1]", |s| {
+            s.time_step_fraction = Some(1.5)
+        }),
+        ("hollow_sphere.time_step_fraction", "(0, 1]", |s| {
+            s.time_step_fraction = Some(f64::NAN)
+        }),
+        ("hollow_sphere.time_step_fraction", "null when", |s| {
+            s.time_step = Some(1e-6);
+            s.time_step_fraction = Some(0.2);
+        }),
+        ("hollow_sphere.bulk_poisson_ratio", "(-1, 0.5]", |s| {
+            s.bulk_poisson_ratio = 0.6
+        }),
+    ];
+    for (field, range, break_it) in cases {
+        let mut spec = small_spec();
+        break_it(&mut spec);
+        let e = spec.validate().unwrap_err().to_string();
+        println!("{field}: {e}");
+        assert!(e.contains(field) && e.contains(range), "{e}");
+        assert!(spec.analytic_pressure().is_err());
+    }
 }

@@ -39,6 +39,20 @@ pub fn load_scene(scene: &str, seed: u64) -> Result<GripperSpec, String> {
     Ok(spec)
 }
 
+/// The value of `gripper_sim`'s `fidelity` parameter that stands for the scene's own
+/// `default_fidelity` (the cheapest level within its error bound).
+pub const SCENE_DEFAULT_FIDELITY: &str = "default";
+
+/// The level a `fidelity` parameter value asks for: a level's name, or
+/// [`SCENE_DEFAULT_FIDELITY`] for the scene's `default_fidelity`.
+pub fn resolve_fidelity(value: &str, spec: &GripperSpec) -> Result<Fidelity, String> {
+    if value == SCENE_DEFAULT_FIDELITY {
+        Ok(spec.default_fidelity)
+    } else {
+        value.parse().map_err(|e| format!("{e}"))
+    }
+}
+
 /// One control period's result.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Output {
@@ -51,6 +65,22 @@ pub struct Output {
     pub kinetic_energy: f64,
     /// DEM steps taken.
     pub steps: u64,
+    /// The run has left the contact law's valid range: the first overlap beyond the scene's
+    /// `max_overlap_ratio` (the second field). The run goes on, as `jamgrip` runs do, and its
+    /// results are marked invalid (`None` at the analytic fidelity).
+    pub invalid_regime: Option<(sim_core::dem::OverlapEvent, f64)>,
+}
+
+impl Output {
+    /// Why the run is outside the contact law's valid range, if it is.
+    pub fn invalid_regime_text(&self) -> Option<String> {
+        self.invalid_regime.map(|(ev, limit)| {
+            format!(
+                "overlap / radius {:.4} of sphere {} at step {} beyond the valid {limit}",
+                ev.ratio, ev.particle, ev.step
+            )
+        })
+    }
 }
 
 /// The simulated gripper.
@@ -117,7 +147,9 @@ impl Plant {
     }
 
     /// One control period from stage position `z` (m) moving at `v` (m/s) under pressure
-    /// difference `dp` (Pa), `period` s long. An error is a detected failure (the run stops).
+    /// difference `dp` (Pa), `period` s long. An error is a detected failure (the run stops):
+    /// a non-finite input or state, a membrane self-intersection. An overlap beyond the valid
+    /// range is not: it is reported in [`Output::invalid_regime`].
     pub fn advance(&mut self, z: f64, v: f64, dp: f64, period: f64) -> Result<Output, String> {
         match self {
             Plant::Analytic { gripper, .. } => {
@@ -130,15 +162,13 @@ impl Plant {
                     max_overlap_ratio: 0.0,
                     kinetic_energy: 0.0,
                     steps: 0,
+                    invalid_regime: None,
                 })
             }
             Plant::Dem { rig, .. } => {
                 let before = rig.world.step_count();
                 let load = rig.advance(z + v * period, dp)?;
                 let d = rig.world.diagnostics();
-                if let Some(bad) = &d.invalid_overlap {
-                    return Err(format!("invalid overlap: {bad:?}"));
-                }
                 if let Some(si) = &d.self_intersection {
                     return Err(format!("membrane self-intersection: {si:?}"));
                 }
@@ -152,6 +182,9 @@ impl Plant {
                     max_overlap_ratio: d.max_overlap_ratio,
                     kinetic_energy: e,
                     steps: rig.world.step_count() - before,
+                    invalid_regime: d
+                        .invalid_overlap
+                        .map(|ev| (ev, rig.world.settings().max_overlap_ratio)),
                 })
             }
         }
@@ -184,5 +217,24 @@ impl Plant {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_fidelity_is_the_scenes_own_choice_and_names_pass_through() {
+        let spec = load_scene("gripper_eps", 1).expect("the shipped scene loads");
+        assert_eq!(
+            resolve_fidelity(SCENE_DEFAULT_FIDELITY, &spec).unwrap(),
+            spec.default_fidelity
+        );
+        for f in Fidelity::ALL {
+            assert_eq!(resolve_fidelity(f.name(), &spec).unwrap(), f);
+        }
+        let e = resolve_fidelity("best", &spec).unwrap_err();
+        assert!(e.contains("fidelity") && e.contains("medium"), "{e}");
     }
 }

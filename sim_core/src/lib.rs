@@ -10,6 +10,7 @@ pub mod charts;
 pub mod continuum;
 pub mod dem;
 pub mod error;
+pub mod fidelity;
 pub mod grip;
 pub mod membrane;
 pub mod scene;

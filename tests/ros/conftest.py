@@ -46,7 +46,10 @@ class Suite:
         self.ns = ns
         self.procs = {}
         self.log_dir = log_dir
-        params = params or {}
+        # The ROS plumbing tests run the continuum model (instant): the suite's own default is
+        # the scene's default_fidelity, a DEM level; tests of the DEM through the nodes ask for it.
+        params = {k: dict(v) for k, v in (params or {}).items()}
+        params.setdefault("gripper_sim", {}).setdefault("fidelity", "analytic")
         for name in nodes:
             args = [os.path.join(BIN_DIR, name), "--ros-args", "-r", f"__ns:={ns}"]
             if params_file:

@@ -86,8 +86,10 @@ def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp
         subs.append(ros.create_subscription(
             cls, topic, lambda m, t=topic: stamps[t].append((m.header.stamp.sec, m.header.stamp.nanosec)), 100))
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    # The recording is under test, not the physics: the continuum model (instant); the main job
+    # itself runs the scene's default DEM level.
     p = subprocess.Popen([os.path.join(BIN_DIR, "bringup"), "--grip", "--record", bag,
-                          "--params", os.path.join(REPO, "params", "default.yaml")],
+                          "--params", os.path.join(REPO, "params", "default.yaml"), "--fidelity", "analytic"],
                          cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          preexec_fn=_die_with_parent)
     spin_until(ros, lambda: p.poll() is not None, 120.0, "bringup --grip to finish")
@@ -129,7 +131,7 @@ def start_sim_and_recorder(bag, extra=()):
     """A simulation and a recorder by themselves in ISOLATED_DOMAIN (they get killed)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(ISOLATED_DOMAIN))
     sim = subprocess.Popen([os.path.join(BIN_DIR, "gripper_sim"), "--ros-args", "-r", "__ns:=/bagtest",
-                            "-p", "marker_period:=0.05"],
+                            "-p", "marker_period:=0.05", "-p", "fidelity:=analytic"],
                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, preexec_fn=_die_with_parent)
     rec = subprocess.Popen([os.path.join(BIN_DIR, "bag_recorder"), "--ros-args", "-r", "__ns:=/bagtest",
                             "-p", f"output:={bag}", *extra],

@@ -1,11 +1,15 @@
-"""A coarse DEM grip through the node suite, in a module of its own: the shared suite of
+"""DEM grips through the node suite, in a module of its own: the shared suite of
 test_nodes.py is not running then (its idle 1 kHz lockstep costs CPU the two DEM threads need;
 measured for this whole test, its jamgrip reference included: 252 s beside it, 131 s without)."""
 
+import os
+import re
 import time
 
-from conftest import NODES, wait_for_nodes
-from test_nodes import holding_force, jamgrip_grip, run_cycle
+from diagnostic_msgs.msg import DiagnosticArray
+
+from conftest import NODES, REPO, spin_for, wait_for_nodes
+from test_nodes import holding_force, jamgrip_grip, level, run_cycle
 
 
 def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
@@ -26,3 +30,38 @@ def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
     print(f"coarse glass: nodes {node_force:.6f} N in {wall:.0f} s wall (packing included), "
           f"jamgrip grip --fidelity coarse {reference:.6f} N, tolerance {tol:.3f} N")
     assert abs(node_force - reference) <= tol
+
+
+def test_the_soft_scene_at_its_default_level_runs_through_and_flags_an_invalid_regime(ros, start_suite):
+    # `fidelity: default` is the scene's own default_fidelity (the cheapest level within its
+    # error bound, results/speed-accuracy). At the DEM levels the EPS grains (E = 1e7 Pa) overlap
+    # beyond the Hertz law's valid 0.1 r under the 90 kPa vacuum: the run goes on to the end
+    # and says so, a WARN with valid=false on /diagnostics and `valid: false` in the reply.
+    text = open(os.path.join(REPO, "params", "gripper_eps.yaml")).read()
+    default = re.search(r"^\s*default_fidelity:\s*(\w+)", text, re.M).group(1)
+    diag = []
+    dsub = ros.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diag.extend(s for s in m.status if s.name == "/soft/gripper_sim"), 10)
+    start_suite(ns="/soft", remaps=["/clock:=/soft/clock"],
+                params={"gripper_sim": {"fidelity": "default", "scene": "gripper_eps",
+                                        "max_real_time_factor": 0.0}})
+    wait_for_nodes(ros, "/soft", NODES)
+    t = time.time()
+    r = run_cycle(ros, "/soft", timeout=900.0)
+    wall = time.time() - t
+    spin_for(ros, 1.5)  # the next diagnostics (1 Hz)
+    ros.destroy_subscription(dsub)
+    values = {kv.key: kv.value for kv in diag[-1].values} if diag else {}
+    print(f"soft scene, fidelity default -> {values.get('fidelity')} (scene: {default}): "
+          f"{wall:.0f} s wall; reply: {r.message}; last diagnostics level {level(diag[-1]) if diag else None}: "
+          f"{diag[-1].message if diag else None}; real-time factor {values.get('real_time_factor')}")
+    assert r.success, r.message
+    assert values.get("fidelity") == default
+    if default == "analytic":
+        assert "valid: true" in r.message and values.get("valid") == "true"
+    else:
+        assert "valid: false" in r.message
+        warn = [s for s in diag if level(s) == 1]
+        assert warn and "invalid regime" in warn[-1].message, [s.message for s in diag[-3:]]
+        assert {kv.key: kv.value for kv in warn[-1].values}.get("valid") == "false"

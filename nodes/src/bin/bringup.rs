@@ -2,11 +2,11 @@
 //! would, and optionally runs one measurement cycle.
 //!
 //! ```text
-//! bringup [--params FILE] [--namespace NS] [--fidelity analytic|coarse|full] [--scene S]
+//! bringup [--params FILE] [--namespace NS] [--fidelity default|analytic|coarse|medium|full] [--scene S]
 //!         [--record DIR] [--grip] [--max-real-time-factor X]
 //! ```
 //!
-//! With `--grip` it calls `grip_cycle/run`, prints `holding_force_n: <N>` (and, recording,
+//! With `--grip` it calls `grip_cycle/run`, prints `holding_force_n: <N>` and `valid: true|false` (and, recording,
 //! `bag: <DIR>` and `plot: <DIR>/grip.png` from `bag_plot`), then stops everything. SIGINT or SIGTERM stops the children (SIGINT first, as launch does,
 //! so the recorder closes its bag); a child that dies is reported with its name and exit status
 //! and the others are stopped.
@@ -30,8 +30,8 @@ struct Cli {
     /// Namespace of the gripper.
     #[arg(long, default_value = "/gripper")]
     namespace: String,
-    /// gripper_sim fidelity.
-    #[arg(long, value_parser = ["analytic", "coarse", "full"])]
+    /// gripper_sim fidelity (default: the parameter file's; `default` is the scene's own level).
+    #[arg(long, value_parser = ["default", "analytic", "coarse", "medium", "full"])]
     fidelity: Option<String>,
     /// gripper_sim scene (a name in params/ or a YAML path).
     #[arg(long)]
@@ -140,7 +140,7 @@ async fn run() -> Result<i32, NodeError> {
 
     let grip = async {
         if !cli.grip {
-            return std::future::pending::<Result<f64, String>>().await;
+            return std::future::pending::<Result<(f64, bool), String>>().await;
         }
         let mut b = NodeBuilder::with_args(
             "bringup",
@@ -168,8 +168,9 @@ async fn run() -> Result<i32, NodeError> {
                         .and_then(|s| s.split(';').next())
                         .and_then(|s| s.trim().parse::<f64>().ok())
                         .ok_or_else(|| format!("no holding force in the reply: {}", r.message))?;
+                    let valid = !r.message.contains("valid: false");
                     eprintln!("bringup: {}", r.message);
-                    return Ok(f);
+                    return Ok((f, valid));
                 }
                 Ok(r) => return Err(format!("grip_cycle/run failed: {}", r.message)),
                 Err(e) => eprintln!("bringup: grip_cycle/run attempt {attempt}: {e}"),
@@ -194,8 +195,9 @@ async fn run() -> Result<i32, NodeError> {
     let mut code = 0;
     tokio::select! {
         r = grip => match r {
-            Ok(f) => {
+            Ok((f, valid)) => {
                 println!("holding_force_n: {f}");
+                println!("valid: {valid}");
                 if let Some(dir) = &cli.record {
                     println!("bag: {}", dir.display());
                 }

@@ -8,7 +8,8 @@
 //! `pull_speed`, until contact has been absent for `release_window` after the object pulled, or
 //! the end of the travel) -> done (vent, back to the start). The reply's message carries
 //! `holding_force_n: <N>`, the largest pulling force (`max(-force_z)` of `force/estimate`) of the
-//! pull. All waits are in sim time; trajectories are stamped `lead_time` ahead so the stage
+//! pull, and `valid: false` when gripper_sim reported the run outside the contact law's valid
+//! range (an overlap beyond the scene's limit; `valid: true` otherwise). All waits are in sim time; trajectories are stamped `lead_time` ahead so the stage
 //! follows them in the simulation's own time.
 //!
 //! `grip` / `release` (Trigger) are the robot-stack verbs: jam (evacuate, wait
@@ -128,6 +129,9 @@ struct State {
     /// clock stands (a failed run stops the clock); a clock that moves on (by more than 10 ms,
     /// beyond ticks still in flight) means a reset.
     sim_failure: Option<(String, f64)>,
+    /// gripper_sim reports the run outside the contact law's valid range (`valid: false` in
+    /// its diagnostics): the cycle's result says so.
+    sim_invalid: bool,
 }
 
 struct Cycle {
@@ -184,6 +188,7 @@ async fn run() -> Result<(), NodeError> {
             last_contact_time: f64::NEG_INFINITY,
             first_contact: None,
             sim_failure: None,
+            sim_invalid: false,
         }),
         phase_pub,
         trajectory_pub,
@@ -247,6 +252,10 @@ async fn run() -> Result<(), NodeError> {
                 if st.name == sim_name {
                     let mut s = c.state.lock().unwrap();
                     s.sim_failure = (st.level >= 2).then(|| (st.message.clone(), now));
+                    s.sim_invalid = st
+                        .values
+                        .iter()
+                        .any(|kv| kv.key == "valid" && kv.value == "false");
                 }
             }
         });
@@ -555,16 +564,17 @@ impl Cycle {
                 || (s.stage_z - out).abs() < 1e-6
         })
         .await?;
-        let (peak, contact_in_pull, first_contact) = {
+        let (peak, contact_in_pull, first_contact, invalid) = {
             let mut s = self.state.lock().unwrap();
             s.tracking = false;
-            (s.peak, s.contact_in_pull, s.first_contact)
+            (s.peak, s.contact_in_pull, s.first_contact, s.sim_invalid)
         };
         mark("done", self);
         self.call(&self.vent, "vacuum/vent").await?;
         self.move_to(start, v.f64("pull_speed"))?;
         Ok(format!(
-            "holding_force_n: {peak:.9}; released: {}; first contact: {}; phases: {}",
+            "holding_force_n: {peak:.9}; valid: {}; released: {}; first contact: {}; phases: {}",
+            !invalid,
             contact_in_pull,
             first_contact.map_or("none".into(), |t| format!("{t:.4} s")),
             log.join(" ")

@@ -12,7 +12,9 @@
 //! 5. throttle to `max_real_time_factor` (0: as fast as it goes).
 //!
 //! The result of a run therefore depends on sim time only, not on how fast the machine is.
-//! A detected failure (non-finite input or state, invalid overlap, self-intersection) stops the
+//! An overlap beyond the contact law's valid range is flagged, not stopped (as in `jamgrip`): the
+//! diagnostics turn WARN ("invalid regime", `valid: false`) until `sim/reset`.
+//! A detected failure (non-finite input or state, self-intersection) stops the
 //! run (the clock stops), is published on `/diagnostics` as an ERROR, and waits for `sim/reset`,
 //! which rebuilds the plant from the current parameters (`scene`, `fidelity`, `seed` take effect
 //! there). `sim/pause` (SetBool) stops and resumes the clock.
@@ -48,9 +50,9 @@ fn specs() -> Vec<ParamSpec> {
         ),
         ParamSpec::string(
             "fidelity",
-            "analytic",
-            &["analytic", "coarse", "full"],
-            "Model level (analytic: continuum Eq. 8; coarse; full: the paper's resolution); applied at sim/reset",
+            nodes::plant::SCENE_DEFAULT_FIDELITY,
+            &["default", "analytic", "coarse", "medium", "full"],
+            "Model level (default: the scene's default_fidelity, the cheapest within its error bound; analytic: continuum Eq. 8; coarse: interactive DEM; medium; full: the paper's resolution); applied at sim/reset",
         ),
         ParamSpec::double(
             "max_real_time_factor",
@@ -86,6 +88,9 @@ fn specs() -> Vec<ParamSpec> {
         ParamSpec::integer("threads", 2, 1, 64, "Threads of the DEM force loop; applied at sim/reset"),
     ]
 }
+
+/// The start of the WARN message while the run is outside the contact law's valid range.
+const INVALID_REGIME: &str = "invalid regime (results not valid)";
 
 fn cross_check(v: &Values) -> Result<(), String> {
     load_scene(&v.string("scene"), v.i64("seed") as u64).map(|_| ())
@@ -134,7 +139,7 @@ fn main() {
 fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {
     let scene = v.string("scene");
     let spec = load_scene(&scene, v.i64("seed") as u64)?;
-    let fidelity: Fidelity = v.string("fidelity").parse().map_err(|e| format!("{e}"))?;
+    let fidelity = nodes::plant::resolve_fidelity(&v.string("fidelity"), &spec)?;
     let plant = Plant::build(&spec, fidelity, v.i64("threads") as usize)?;
     Ok((plant, fidelity, scene))
 }
@@ -429,10 +434,12 @@ fn publish_diagnostics(
     let period_rate = (s.periods - mark.3) as f64 / wall;
     *mark = (Instant::now(), t_ns, s.steps, s.periods);
     let last = s.last;
-    let (level, message) = match (&s.failure, s.building, s.paused) {
-        (Some(f), _, _) => (2u8, f.clone()),
-        (None, true, _) => (0, "building the plant (packing, settling)".to_string()),
-        (None, false, true) => (0, "paused".to_string()),
+    let invalid = last.and_then(|o| o.invalid_regime_text());
+    let (level, message) = match (&s.failure, s.building, s.paused, &invalid) {
+        (Some(f), _, _, _) => (2u8, f.clone()),
+        (None, true, _, _) => (0, "building the plant (packing, settling)".to_string()),
+        (None, false, _, Some(why)) => (1, format!("{INVALID_REGIME}: {why}")),
+        (None, false, true, None) => (0, "paused".to_string()),
         _ => (0, "running".to_string()),
     };
     let values = [
@@ -453,6 +460,7 @@ fn publish_diagnostics(
         ("late_inputs", s.late_inputs.to_string()),
         ("markers_published", s.markers_published.to_string()),
         ("failure", s.failure.clone().unwrap_or_default()),
+        ("valid", (invalid.is_none()).to_string()),
     ];
     drop(s);
     let _ = publisher.publish(diagnostic(

@@ -93,9 +93,12 @@ pub fn time_step_limits(
     let mut hertz = f64::INFINITY;
     for (k, a) in classes.iter().enumerate() {
         let mat = table.material(a.material);
+        // The density of the sphere as built (its mass over its volume), so a mass-scaled
+        // world's limit grows with the scale.
+        let density = a.mass / (4.0 / 3.0 * std::f64::consts::PI * a.radius.powi(3));
         rayleigh = rayleigh.min(rayleigh_time_step(
             a.radius,
-            mat.density,
+            density,
             mat.shear_modulus(),
             mat.poisson_ratio,
         ));

@@ -749,6 +749,39 @@ impl DemWorld {
         Ok(())
     }
 
+    /// Mass scaling for quasi-static phases: multiplies the mass and moment of inertia of every
+    /// sphere and every membrane vertex by `factor` and divides gravity by it, so every weight
+    /// and every static force stays as it was while the dynamics slow down. The critical step
+    /// grows by `sqrt(factor)` (the limits are recomputed; the step itself is the caller's to
+    /// change with [`DemWorld::set_time_step`]). Contact damping follows the reduced masses and
+    /// the membrane dashpots are rescaled, so restitution and damping ratios are unchanged. It is
+    /// valid while inertia forces stay small beside the contact forces: the caller's claim, to
+    /// be measured against an unscaled run. The divergence detector's energy reference is taken
+    /// anew. `factor` must be finite and in [1e-6, 1e6]; nothing changes on error.
+    pub fn scale_inertia(&mut self, factor: f64) -> Result<(), ConfigError> {
+        check_range("mass_scale", factor, 1e-6, false, 1e6, false, "[1e-6, 1e6]")?;
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            p.mass[i] *= factor;
+            p.inv_mass[i] /= factor;
+            p.inv_inertia[i] /= factor;
+        }
+        for m in &mut self.boundaries.membranes {
+            m.scale_mass(factor);
+        }
+        self.settings.gravity /= factor;
+        self.limits = limits_for(
+            &self.particles,
+            &self.walls,
+            &self.boundaries.membranes,
+            &self.boundaries.objects,
+            &self.table,
+            self.settings.impact_velocity,
+        );
+        self.initial_energy = self.total_energy();
+        Ok(())
+    }
+
     /// The membranes (read only; set the pressure with [`DemWorld::set_pressure_difference`]).
     pub fn membranes(&self) -> &[Membrane] {
         &self.boundaries.membranes

@@ -13,45 +13,7 @@ pub use process::{
     Command, GripCycle, GripProcessSpec, Measurement, Phase, PhaseBoundary, SettleSpec,
 };
 
-/// How much physics a run models ("model no more than a scene needs").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Fidelity {
-    /// The continuum model only (Eq. 8): instant, no dynamics.
-    Analytic,
-    /// DEM with fewer, larger particles and a coarser membrane.
-    Coarse,
-    /// DEM at the paper's resolution.
-    Full,
-}
-
-impl Fidelity {
-    /// Every level, cheapest first.
-    pub const ALL: [Fidelity; 3] = [Fidelity::Analytic, Fidelity::Coarse, Fidelity::Full];
-
-    /// Lower-case name, as on the command line and in parameter files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Fidelity::Analytic => "analytic",
-            Fidelity::Coarse => "coarse",
-            Fidelity::Full => "full",
-        }
-    }
-}
-
-impl std::str::FromStr for Fidelity {
-    type Err = crate::ConfigError;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Fidelity::ALL
-            .into_iter()
-            .find(|f| f.name() == s)
-            .ok_or_else(|| crate::ConfigError::UnknownReference {
-                field: "fidelity".into(),
-                what: "fidelity level (analytic, coarse, full)",
-                name: s.into(),
-            })
-    }
-}
+pub use crate::fidelity::Fidelity;
 
 /// One sample of the load-cell signal.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -112,6 +74,16 @@ pub struct GripResult {
 }
 
 impl GripResult {
+    /// The largest force of the stage on the object during the immersion, N (the peak of
+    /// Fig. 2's immersion; 0 when nothing was touched).
+    pub fn peak_immersion_force(&self) -> f64 {
+        self.signal
+            .iter()
+            .filter(|s| s.phase == Phase::Immersion)
+            .map(|s| s.force_z)
+            .fold(0.0, f64::max)
+    }
+
     /// The result of a finished `cycle`: its holding force, phases, contacts and settle flags,
     /// with the continuum value, the signal and the end time; the DEM fields (steps, particles,
     /// detector flags) empty, for the caller to fill.

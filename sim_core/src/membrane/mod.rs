@@ -350,6 +350,20 @@ impl Membrane {
         (v, inv_m)
     }
 
+    /// Multiplies every vertex mass by `factor` (mass scaling, see
+    /// [`crate::dem::DemWorld::scale_inertia`]); the dashpots are scaled by `sqrt(factor)` so
+    /// each spring keeps its damping ratio. Pinned vertices stay pinned.
+    pub(crate) fn scale_mass(&mut self, factor: f64) {
+        for (m, inv) in self.mass.iter_mut().zip(&mut self.inv_mass) {
+            *m *= factor;
+            *inv /= factor;
+        }
+        let root = factor.sqrt();
+        for s in &mut self.springs {
+            s.damping *= root;
+        }
+    }
+
     /// Fixes vertices to a rigid mount: they keep their position (zero velocity, infinite mass:
     /// forces on them are taken by the mount). Indices out of range are an error naming the
     /// index; nothing is pinned then.

@@ -33,6 +33,7 @@ use crate::dem::{
     Vec3,
 };
 use crate::error::{check_positive, check_range, ConfigError};
+use crate::fidelity::Recipe;
 use crate::grip::{
     run_analytic, AnalyticGripper, Fidelity, GripCycle, GripProcessSpec, GripResult, GripSample,
     Measurement, Phase,
@@ -93,9 +94,23 @@ pub struct GripperSpec {
     pub suction: bool,
     /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
     pub bulk_poisson_ratio: f64,
-    /// Time step, s; `null`: the default fraction of the critical step.
+    /// Time step, s; `null`: `time_step_fraction` of the critical step.
     #[serde(default)]
     pub time_step: Option<f64>,
+    /// Time step as a fraction of the critical step (of the settling world, and of the process
+    /// world after mass scaling), when `time_step` is null; `null`: the default 0.1.
+    /// Valid: (0, 1].
+    #[serde(default)]
+    pub time_step_fraction: Option<f64>,
+    /// Mass scaling of the grip process: after settling, the inertia of spheres and membrane
+    /// is multiplied by this and gravity divided by it ([`DemWorld::scale_inertia`]), so the
+    /// quasi-static process runs at a step `sqrt` of it longer. Valid: [1, 1e6]; 1 = none.
+    #[serde(default = "one")]
+    pub process_mass_scale: f64,
+    /// The level runs use unless told otherwise: the cheapest one within this scene's error
+    /// bound, as measured by `jamgrip speed-accuracy` (README, "Fidelity levels").
+    #[serde(default = "full_level")]
+    pub default_fidelity: Fidelity,
     /// Neighbour-list skin, m.
     pub neighbor_skin: f64,
     /// Largest valid overlap / radius.
@@ -108,6 +123,14 @@ pub struct GripperSpec {
     pub process: GripProcessSpec,
 }
 
+fn one() -> f64 {
+    1.0
+}
+
+fn full_level() -> Fidelity {
+    Fidelity::Full
+}
+
 /// Why a run could not start.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GripperError {
@@ -116,6 +139,12 @@ pub enum GripperError {
     #[error(transparent)]
     Packing(#[from] PackingError),
 }
+
+/// Mass scaling of the `coarse` level's grip process (README, "Fidelity levels").
+pub const COARSE_PROCESS_MASS_SCALE: f64 = 10.0;
+
+/// Time step of the `coarse` level, as a fraction of the critical step.
+pub const COARSE_STEP_FRACTION: f64 = 0.3;
 
 /// Solid fraction of a full bag's fill (a dense random packing against a wall: the bulk's 0.64
 /// less the looser layer at the membrane).
@@ -173,6 +202,16 @@ impl GripperSpec {
         if let Some(dt) = self.time_step {
             check_positive("gripper.time_step", dt)?;
         }
+        super::check_step_fraction("gripper", self.time_step, self.time_step_fraction)?;
+        check_range(
+            "gripper.process_mass_scale",
+            self.process_mass_scale,
+            1.0,
+            false,
+            1e6,
+            false,
+            "[1, 1e6]",
+        )?;
         check_positive("gripper.neighbor_skin", self.neighbor_skin)?;
         check_positive("gripper.max_overlap_ratio", self.max_overlap_ratio)?;
         check_positive("gripper.settle.rest_speed", self.settle.rest_speed)?;
@@ -207,15 +246,56 @@ impl GripperSpec {
         Ok(())
     }
 
-    /// The spec at a fidelity level: `full` is the spec as written; `coarse` doubles the
-    /// particle radius (8x fewer spheres) and uses membrane level 2 (320 triangles, edges still
-    /// longer than a particle radius); `analytic` needs no change.
+    /// The recipe of a DEM level for this scene (`None` at the analytic level). The savings
+    /// and the measurements that justify them are in the README ("Fidelity levels"):
+    /// - `medium`: spheres of twice the radius (8 x fewer; the critical step doubles) and a
+    ///   level-2 membrane (320 triangles, whose edges are still longer than a sphere's
+    ///   diameter, so no sphere slips between vertices);
+    /// - `coarse`: `medium`, plus mass scaling x [`COARSE_PROCESS_MASS_SCALE`] in the grip
+    ///   process (immersion at 0.1 m/s and a pump lag of 20 ms are slow against the granulate's
+    ///   elastic waves) and [`COARSE_STEP_FRACTION`] of the critical step (the stability map
+    ///   runs stable to 0.5 x at E >= 1e7 Pa);
+    /// - `full`: the scene as written.
+    pub fn recipe(fidelity: Fidelity) -> Option<Recipe> {
+        let medium = Recipe {
+            particle_radius_scale: 2.0,
+            membrane_level: Some(2),
+            ..Recipe::FULL
+        };
+        match fidelity {
+            Fidelity::Analytic => None,
+            Fidelity::Coarse => Some(Recipe {
+                process_mass_scale: COARSE_PROCESS_MASS_SCALE,
+                time_step_fraction: Some(COARSE_STEP_FRACTION),
+                ..medium
+            }),
+            Fidelity::Medium => Some(medium),
+            Fidelity::Full => Some(Recipe::FULL),
+        }
+    }
+
+    /// The spec at a fidelity level ([`GripperSpec::recipe`] applied; the analytic level needs
+    /// no change).
     pub fn at_fidelity(&self, fidelity: Fidelity) -> GripperSpec {
+        match Self::recipe(fidelity) {
+            Some(r) => self.with_recipe(&r),
+            None => self.clone(),
+        }
+    }
+
+    /// The spec with `recipe`'s savings applied (a time-step fraction of the recipe replaces
+    /// the spec's step; the skin grows with the spheres).
+    pub fn with_recipe(&self, recipe: &Recipe) -> GripperSpec {
         let mut s = self.clone();
-        if fidelity == Fidelity::Coarse {
-            s.particle_radius *= 2.0;
-            s.membrane.level = s.membrane.level.min(2);
-            s.neighbor_skin *= 2.0;
+        s.particle_radius *= recipe.particle_radius_scale;
+        s.neighbor_skin *= recipe.particle_radius_scale;
+        if let Some(level) = recipe.membrane_level {
+            s.membrane.level = s.membrane.level.min(level);
+        }
+        s.process_mass_scale *= recipe.process_mass_scale;
+        if let Some(f) = recipe.time_step_fraction {
+            s.time_step = None;
+            s.time_step_fraction = Some(f);
         }
         s
     }
@@ -384,6 +464,7 @@ impl GripperSpec {
             loose,
             settings.clone(),
         )?;
+        self.apply_step_fraction(&mut world)?;
         let mut failure = self
             .settle(&mut world, self.settle.consolidation_pressure, progress)
             .err();
@@ -395,10 +476,19 @@ impl GripperSpec {
         bag.velocity.fill(Vec3::zeros());
         let mut world =
             DemWorld::with_boundaries(particles, vec![], vec![bag], vec![object], table, settings)?;
-        let dt = world.time_step();
+        self.apply_step_fraction(&mut world)?;
         if failure.is_none() {
             failure = self.settle(&mut world, 0.0, progress).err();
         }
+        // The process is quasi-static: mass scaling from here on, with the step it allows.
+        if self.process_mass_scale != 1.0 {
+            world.scale_inertia(self.process_mass_scale)?;
+            match self.time_step {
+                Some(dt) => world.set_time_step(dt, false)?,
+                None => self.apply_step_fraction(&mut world)?,
+            }
+        }
+        let dt = world.time_step();
 
         // Place the object below the settled bag and start the process.
         let lowest = world.membranes()[0]
@@ -431,7 +521,17 @@ impl GripperSpec {
         threads: usize,
         progress: &mut dyn FnMut(f64, Phase),
     ) -> Result<GripResult, GripperError> {
-        let mut rig = self.rig(packing, threads, progress)?;
+        let rig = self.rig(packing, threads, progress)?;
+        Ok(self.run_process(rig, progress))
+    }
+
+    /// Runs the grip process on a rig made by [`GripperSpec::rig`] of this spec (a failure of
+    /// the settling or of a step ends the process early and is kept in the result).
+    pub fn run_process(
+        &self,
+        mut rig: GripperRig,
+        progress: &mut dyn FnMut(f64, Phase),
+    ) -> GripResult {
         let period = rig.period();
         let mut failure = rig.failure.take();
         let mut cycle = GripCycle::new(self.process, rig.world.time());
@@ -471,7 +571,7 @@ impl GripperSpec {
         let world = &rig.world;
         let dt = world.time_step();
         let d = world.diagnostics();
-        Ok(GripResult {
+        GripResult {
             steps: world.step_count(),
             time_step: dt,
             particles: world.particles().len(),
@@ -486,7 +586,15 @@ impl GripperSpec {
                 signal,
                 world.time(),
             )
-        })
+        }
+    }
+
+    /// Sets `time_step_fraction` of the world's critical step, when the spec asks for one.
+    fn apply_step_fraction(&self, world: &mut DemWorld) -> Result<(), ConfigError> {
+        match (self.time_step, self.time_step_fraction) {
+            (None, Some(f)) => world.set_time_step(f * world.limits().critical(), false),
+            _ => Ok(()),
+        }
     }
 
     /// Settles the fill under gravity at ambient pressure (see the module documentation).

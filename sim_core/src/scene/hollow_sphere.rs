@@ -30,6 +30,7 @@ use crate::dem::{
     Vec3,
 };
 use crate::error::{check_positive, check_range, ConfigError};
+use crate::fidelity::{Fidelity, Recipe};
 use crate::membrane::triangle::closest_point;
 use crate::membrane::{icosphere, EvacuatedSide, Membrane, MembraneSpec};
 
@@ -85,16 +86,39 @@ pub struct HollowSphereSpec {
     pub object: MaterialSpec,
     /// Both membranes.
     pub membrane: SheetSpec,
-    /// Time step, s; `null`: the default fraction of the critical step.
+    /// Time step, s; `null`: `time_step_fraction` of the critical step.
     #[serde(default)]
     pub time_step: Option<f64>,
+    /// Time step as a fraction of the critical step when `time_step` is null; `null`: the
+    /// default 0.1. Valid: (0, 1].
+    #[serde(default)]
+    pub time_step_fraction: Option<f64>,
     /// Neighbour-list skin, m.
     pub neighbor_skin: f64,
     /// Largest valid overlap / radius.
     pub max_overlap_ratio: f64,
     /// Rest criterion.
     pub rest: RestSpec,
+    /// Poisson's ratio of the jammed granulate as a bulk: the `analytic` level's counterpressure
+    /// (Eq. 3) uses it. Valid: (-1, 0.5].
+    #[serde(default = "default_bulk_poisson_ratio")]
+    pub bulk_poisson_ratio: f64,
+    /// The level runs use unless told otherwise: the cheapest one within this scene's error
+    /// bound, as measured by `jamgrip speed-accuracy` (README, "Fidelity levels").
+    #[serde(default = "full_level")]
+    pub default_fidelity: Fidelity,
 }
+
+fn default_bulk_poisson_ratio() -> f64 {
+    0.3
+}
+
+fn full_level() -> Fidelity {
+    Fidelity::Full
+}
+
+/// Time step of the hollow sphere's `coarse` level, as a fraction of the critical step.
+pub const HOLLOW_COARSE_STEP_FRACTION: f64 = 0.2;
 
 /// What a hollow-sphere run measured.
 #[derive(Debug, Clone, PartialEq)]
@@ -187,6 +211,16 @@ impl HollowSphereSpec {
         if let Some(dt) = self.time_step {
             check_positive("hollow_sphere.time_step", dt)?;
         }
+        super::check_step_fraction("hollow_sphere", self.time_step, self.time_step_fraction)?;
+        check_range(
+            "hollow_sphere.bulk_poisson_ratio",
+            self.bulk_poisson_ratio,
+            -1.0,
+            true,
+            0.5,
+            false,
+            "(-1, 0.5]",
+        )?;
         check_positive("hollow_sphere.neighbor_skin", self.neighbor_skin)?;
         check_positive("hollow_sphere.max_overlap_ratio", self.max_overlap_ratio)?;
         check_positive(
@@ -215,6 +249,71 @@ impl HollowSphereSpec {
             evacuated_side: side,
             material: "grain".into(),
         })
+    }
+
+    /// The recipe of a DEM level for this scene (`None` at the analytic level); the
+    /// measurements behind it are in the README ("Fidelity levels"):
+    /// - `medium`: spheres of 1.5 x the radius (about 3.4 x fewer, still more than two
+    ///   diameters across the gap) and level-2 membranes (320 triangles each: the membrane
+    ///   coupling is most of a run's cost);
+    /// - `coarse`: `medium` at [`HOLLOW_COARSE_STEP_FRACTION`] of the critical step. No mass
+    ///   scaling: the state at rest does not depend on the density, and a heavier granulate
+    ///   only slows the approach to it in step with the longer step;
+    /// - `full`: the scene as written.
+    pub fn recipe(fidelity: Fidelity) -> Option<Recipe> {
+        let medium = Recipe {
+            particle_radius_scale: 1.5,
+            membrane_level: Some(2),
+            ..Recipe::FULL
+        };
+        match fidelity {
+            Fidelity::Analytic => None,
+            Fidelity::Coarse => Some(Recipe {
+                time_step_fraction: Some(HOLLOW_COARSE_STEP_FRACTION),
+                ..medium
+            }),
+            Fidelity::Medium => Some(medium),
+            Fidelity::Full => Some(Recipe::FULL),
+        }
+    }
+
+    /// The spec at a fidelity level ([`HollowSphereSpec::recipe`] applied; the analytic level
+    /// needs no change).
+    pub fn at_fidelity(&self, fidelity: Fidelity) -> HollowSphereSpec {
+        match Self::recipe(fidelity) {
+            Some(r) => self.with_recipe(&r),
+            None => self.clone(),
+        }
+    }
+
+    /// The spec with `recipe`'s savings applied (its mass scale does not apply to this scene:
+    /// see [`HollowSphereSpec::recipe`]).
+    pub fn with_recipe(&self, recipe: &Recipe) -> HollowSphereSpec {
+        let mut s = self.clone();
+        s.particle_radius *= recipe.particle_radius_scale;
+        s.neighbor_skin *= recipe.particle_radius_scale;
+        if let Some(level) = recipe.membrane_level {
+            s.membrane.level = s.membrane.level.min(level);
+        }
+        if let Some(f) = recipe.time_step_fraction {
+            s.time_step = None;
+            s.time_step_fraction = Some(f);
+        }
+        s
+    }
+
+    /// The `analytic` level: the continuum model's counterpressure (Eq. 3) on the rigid
+    /// sphere, Pa, for the shell from `inner_radius` to `outer_radius` with
+    /// `bulk_poisson_ratio` under `pressure_difference`.
+    pub fn analytic_pressure(&self) -> Result<f64, ConfigError> {
+        self.validate()?;
+        Ok(crate::continuum::HollowSphere::new(
+            self.inner_radius,
+            self.outer_radius,
+            1.0,
+            self.bulk_poisson_ratio,
+        )?
+        .counterpressure(self.pressure_difference))
     }
 
     /// The packing this spec asks for (depends on the geometry and seed only, not on the
@@ -293,6 +392,9 @@ impl HollowSphereSpec {
             table,
             settings,
         )?;
+        if let (None, Some(f)) = (self.time_step, self.time_step_fraction) {
+            world.set_time_step(f * world.limits().critical(), false)?;
+        }
         let dt = world.time_step();
         let n = world.particles().len();
         let v_p = 4.0 / 3.0 * std::f64::consts::PI * self.particle_radius.powi(3);

@@ -85,3 +85,33 @@ pub fn read_positions_csv(path: &Path) -> Result<Vec<[f64; 3]>, ConfigError> {
     }
     Ok(out)
 }
+
+/// Checks a scene's `time_step_fraction` (in (0, 1] of the critical step, and only when no
+/// absolute `time_step` is given); `block` names the scene block in the message.
+pub(crate) fn check_step_fraction(
+    block: &str,
+    time_step: Option<f64>,
+    fraction: Option<f64>,
+) -> Result<(), ConfigError> {
+    let Some(f) = fraction else {
+        return Ok(());
+    };
+    let field = format!("{block}.time_step_fraction");
+    crate::error::check_range(
+        &field,
+        f,
+        0.0,
+        true,
+        1.0,
+        false,
+        "(0, 1] of the critical step",
+    )?;
+    if time_step.is_some() {
+        return Err(ConfigError::OutOfRange {
+            field,
+            value: f,
+            valid: "null when the scene's time_step is set",
+        });
+    }
+    Ok(())
+}

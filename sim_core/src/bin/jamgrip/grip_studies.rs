@@ -24,11 +24,25 @@ fn time_bar(total_s: f64) -> ProgressBar {
 }
 
 /// Wall times of one cycle, s: the packing (0 at the analytic fidelity) and the cycle itself
-/// (settling and the process).
+/// (settling and the process), of which the process.
 #[derive(Debug, Clone, Copy)]
 pub struct Wall {
     pub packing: f64,
     pub cycle: f64,
+    pub process: f64,
+}
+
+impl Wall {
+    /// Simulated seconds of the grip process per wall second (the settling, done once when a
+    /// node resets, is not counted); NaN at the analytic fidelity.
+    pub fn real_time_factor(&self, r: &GripResult) -> f64 {
+        match r.phases.first() {
+            Some(start) if r.steps > 0 && self.process > 0.0 => {
+                (r.end_time - start.time) / self.process
+            }
+            _ => f64::NAN,
+        }
+    }
 }
 
 /// Runs one cycle with a progress bar, packing first.
@@ -58,6 +72,7 @@ pub fn run_cycle_from(
             Wall {
                 packing: 0.0,
                 cycle,
+                process: cycle,
             },
         ));
     }
@@ -85,7 +100,7 @@ pub fn run_cycle_from(
     let mut offset = 0.0;
     let mut last = 0.0;
     let t1 = Instant::now();
-    let mut r = spec.run(packing, threads, &mut |t, phase| {
+    let mut show = |t: f64, phase: Phase| {
         // The consolidation and the settling each start their clock at 0.
         if t < last {
             offset += last;
@@ -93,7 +108,10 @@ pub fn run_cycle_from(
         last = t;
         bar.set_position(((offset + t) * 1e6) as u64);
         bar.set_message(format!("{label} {}", phase.name()));
-    })?;
+    };
+    let rig = spec.rig(packing, threads, &mut show)?;
+    let t2 = Instant::now();
+    let mut r = spec.run_process(rig, &mut show);
     bar.finish_and_clear();
     r.fidelity = fidelity;
     Ok((
@@ -101,6 +119,7 @@ pub fn run_cycle_from(
         Wall {
             packing: packed,
             cycle: t1.elapsed().as_secs_f64(),
+            process: t2.elapsed().as_secs_f64(),
         },
     ))
 }
@@ -180,6 +199,7 @@ pub fn print_result(r: &GripResult, wall: Wall) {
         println!("bag_volume_before_evacuation_m3: {v0:.6e}");
         println!("bag_volume_after_evacuation_m3: {v1:.6e}");
     }
+    println!("peak_immersion_force_n: {:.6}", r.peak_immersion_force());
     println!("relaxation_settled: {}", r.relaxation_settled);
     println!("evacuation_settled: {}", r.evacuation_settled);
     println!("particles: {}", r.particles);
@@ -191,8 +211,10 @@ pub fn print_result(r: &GripResult, wall: Wall) {
     println!("self_intersection: {}", r.self_intersection);
     println!("packing_wall_time_s: {:.2}", wall.packing);
     println!("cycle_wall_time_s: {:.2}", wall.cycle);
-    if r.end_time > 0.0 {
-        println!("real_time_factor: {:.5}", r.end_time / wall.cycle);
+    println!("process_wall_time_s: {:.2}", wall.process);
+    let rtf = wall.real_time_factor(r);
+    if rtf.is_finite() {
+        println!("real_time_factor: {rtf:.4}");
     }
     if let Some(f) = &r.failure {
         println!("failure: {f}");

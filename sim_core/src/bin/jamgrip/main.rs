@@ -108,6 +108,9 @@ enum Command {
         /// Override the scene's initial gap between inner membrane and rigid sphere, m.
         #[arg(long)]
         inner_gap: Option<f64>,
+        /// Fidelity: analytic, coarse, medium or full (default: the scene's default_fidelity).
+        #[arg(long)]
+        fidelity: Option<sim_core::grip::Fidelity>,
     },
     /// The sign map of the counterpressure (paper Fig. 6): p_c / p_vac over r_out / r_in and
     /// nu, with the sign lines r_out / r_in = 2^(1/3) (printed Eq. 3) and nu = 1/2 (CSV and PNG).
@@ -136,9 +139,9 @@ enum Command {
         /// Scene parameter file (a `gripper` block).
         #[arg(long, default_value = "params/gripper_eps.yaml")]
         scene: PathBuf,
-        /// Fidelity: analytic, coarse or full.
-        #[arg(long, default_value = "full")]
-        fidelity: sim_core::grip::Fidelity,
+        /// Fidelity: analytic, coarse, medium or full (default: the scene's default_fidelity).
+        #[arg(long)]
+        fidelity: Option<sim_core::grip::Fidelity>,
         /// Granulate Young's modulus, Pa (default: the scene's).
         #[arg(long)]
         youngs: Option<f64>,
@@ -158,9 +161,10 @@ enum Command {
         /// Rigid-particle scene.
         #[arg(long, default_value = "params/gripper_glass.yaml")]
         rigid: PathBuf,
-        /// Fidelity: coarse or full (analytic has no signal dynamics).
-        #[arg(long, default_value = "full")]
-        fidelity: sim_core::grip::Fidelity,
+        /// Fidelity: coarse, medium or full (default: the soft scene's default_fidelity;
+        /// analytic has no signal dynamics).
+        #[arg(long)]
+        fidelity: Option<sim_core::grip::Fidelity>,
         /// Worker threads.
         #[arg(long, default_value_t = 2)]
         threads: usize,
@@ -175,9 +179,10 @@ enum Command {
         soft: PathBuf,
         #[arg(long, default_value = "params/gripper_glass.yaml")]
         rigid: PathBuf,
-        /// Fidelity: analytic, coarse or full.
-        #[arg(long, default_value = "full")]
-        fidelity: sim_core::grip::Fidelity,
+        /// Fidelity: analytic, coarse, medium or full (default: the soft scene's
+        /// default_fidelity).
+        #[arg(long)]
+        fidelity: Option<sim_core::grip::Fidelity>,
         /// Packings per material.
         #[arg(long, default_value_t = 6)]
         seeds: u64,
@@ -191,15 +196,33 @@ enum Command {
     HoldingForceSweep {
         #[arg(long, default_value = "params/gripper_sweep.yaml")]
         scene: PathBuf,
-        /// Fidelity: coarse or full.
-        #[arg(long, default_value = "full")]
-        fidelity: sim_core::grip::Fidelity,
+        /// Fidelity: coarse, medium or full (default: the scene's default_fidelity).
+        #[arg(long)]
+        fidelity: Option<sim_core::grip::Fidelity>,
         /// Points of the sweep (at least 9).
         #[arg(long, default_value_t = 9)]
         points: usize,
         #[arg(long, default_value_t = 2)]
         threads: usize,
         #[arg(long, default_value = "results/holding-force-sweep")]
+        out: PathBuf,
+    },
+    /// Speed against accuracy: every fidelity level of a scene at time steps of 0.05 to 0.8 of
+    /// the critical step, wall time and the error of the headline number against `full` at the
+    /// finest step (CSV rows of the scene merged into --out/data.csv; Pareto chart plot.png).
+    SpeedAccuracy {
+        /// A scene name in params/ (hollow_sphere, gripper_eps, gripper_glass) or a YAML path.
+        #[arg(long)]
+        scene: String,
+        /// Time steps as fractions of the critical step (each level's recipe step is added).
+        #[arg(long, value_delimiter = ',', default_values_t = speed_accuracy::DT_FRACTIONS)]
+        dt_fractions: Vec<f64>,
+        /// Relative error bound for choosing the cheapest level.
+        #[arg(long, default_value_t = 0.15)]
+        error_bound: f64,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        #[arg(long, default_value = "results/speed-accuracy")]
         out: PathBuf,
     },
     /// Write a benchmark box of any size for jamgrip and LIGGGHTS: the bench scene's lattice
@@ -218,6 +241,7 @@ enum Command {
 }
 
 mod grip_studies;
+mod speed_accuracy;
 mod stability_map;
 mod studies;
 
@@ -250,21 +274,26 @@ fn main() -> ExitCode {
             threads,
             out,
             inner_gap,
-        } => studies::hollow_sphere(&scene, youngs, sweep, points, threads, &out, inner_gap),
+            fidelity,
+        } => studies::hollow_sphere(
+            &scene, youngs, sweep, points, threads, &out, inner_gap, fidelity,
+        ),
         Command::Grip {
             scene,
             fidelity,
             youngs,
             threads,
             signal,
-        } => grip_studies::grip(&scene, fidelity, youngs, threads, signal.as_deref()),
+        } => gripper_level(&scene, fidelity)
+            .and_then(|f| grip_studies::grip(&scene, f, youngs, threads, signal.as_deref())),
         Command::ForceSignal {
             soft,
             rigid,
             fidelity,
             threads,
             out,
-        } => grip_studies::force_signal(&soft, &rigid, fidelity, threads, &out),
+        } => gripper_level(&soft, fidelity)
+            .and_then(|f| grip_studies::force_signal(&soft, &rigid, f, threads, &out)),
         Command::Repeatability {
             soft,
             rigid,
@@ -272,18 +301,27 @@ fn main() -> ExitCode {
             seeds,
             threads,
             out,
-        } => grip_studies::repeatability(&soft, &rigid, fidelity, seeds, threads, &out),
+        } => gripper_level(&soft, fidelity)
+            .and_then(|f| grip_studies::repeatability(&soft, &rigid, f, seeds, threads, &out)),
         Command::HoldingForceSweep {
             scene,
             fidelity,
             points,
             threads,
             out,
-        } => grip_studies::holding_force_sweep(&scene, fidelity, points, threads, &out),
+        } => gripper_level(&scene, fidelity)
+            .and_then(|f| grip_studies::holding_force_sweep(&scene, f, points, threads, &out)),
         Command::CounterpressureMap { out, resolution } => {
             studies::counterpressure_map(&out, resolution)
         }
         Command::StabilityMap { out, threads } => stability_map::stability_map(&out, threads),
+        Command::SpeedAccuracy {
+            scene,
+            dt_fractions,
+            error_bound,
+            threads,
+            out,
+        } => speed_accuracy::speed_accuracy(&scene, &dt_fractions, error_bound, threads, &out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -291,6 +329,17 @@ fn main() -> ExitCode {
             eprintln!("jamgrip: error: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// `fidelity`, or the gripping scene's `default_fidelity` when none is given.
+fn gripper_level(
+    scene: &std::path::Path,
+    fidelity: Option<sim_core::grip::Fidelity>,
+) -> Result<sim_core::grip::Fidelity, Box<dyn std::error::Error>> {
+    match fidelity {
+        Some(f) => Ok(f),
+        None => Ok(sim_core::scene::GripperSpec::load(scene)?.default_fidelity),
     }
 }
 

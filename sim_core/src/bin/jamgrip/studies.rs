@@ -8,6 +8,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 
 use sim_core::continuum::{counterpressure, counterpressure_as_published};
+use sim_core::fidelity::Fidelity;
 use sim_core::scene::hollow_sphere::HollowSphereResult;
 use sim_core::scene::HollowSphereSpec;
 
@@ -229,12 +230,34 @@ pub fn hollow_sphere(
     threads: usize,
     out: &Path,
     inner_gap: Option<f64>,
+    fidelity: Option<Fidelity>,
 ) -> Res {
     let mut spec = HollowSphereSpec::load(scene)?;
     if let Some(gap) = inner_gap {
         spec.inner_gap = gap;
         spec.validate()?;
     }
+    let fidelity = match fidelity {
+        Some(f) => f,
+        // The analytic counterpressure does not depend on E, so a sweep over E runs the
+        // cheapest DEM level (coarse: within 1 % of full in results/speed-accuracy).
+        None if sweep && spec.default_fidelity == Fidelity::Analytic => Fidelity::Coarse,
+        None => spec.default_fidelity,
+    };
+    println!("fidelity: {fidelity}");
+    if fidelity == Fidelity::Analytic {
+        if sweep {
+            return Err(
+                "--sweep needs a DEM fidelity (coarse, medium, full): the analytic \
+                        counterpressure does not depend on E"
+                    .into(),
+            );
+        }
+        println!("pressure_pa: {:.6}", spec.analytic_pressure()?);
+        println!("bulk_poisson_ratio: {}", spec.bulk_poisson_ratio);
+        return Ok(());
+    }
+    let spec = spec.at_fidelity(fidelity);
     if sweep && points < 9 {
         return Err("--points must be at least 9 for the sweep".into());
     }
