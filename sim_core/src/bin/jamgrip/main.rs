@@ -212,8 +212,8 @@ enum Command {
     /// finest step (CSV rows of the scene merged into --out/data.csv; Pareto chart plot.png).
     SpeedAccuracy {
         /// A scene name in params/ (hollow_sphere, gripper_eps, gripper_glass) or a YAML path.
-        #[arg(long)]
-        scene: String,
+        #[arg(long, required_unless_present = "plot_only")]
+        scene: Option<String>,
         /// Time steps as fractions of the critical step (each level's recipe step is added).
         #[arg(long, value_delimiter = ',', default_values_t = speed_accuracy::DT_FRACTIONS)]
         dt_fractions: Vec<f64>,
@@ -224,6 +224,9 @@ enum Command {
         threads: usize,
         #[arg(long, default_value = "results/speed-accuracy")]
         out: PathBuf,
+        /// Only redraw --out/plot.png from --out/data.csv (no runs; --scene is not read).
+        #[arg(long)]
+        plot_only: bool,
     },
     /// Write a benchmark box of any size for jamgrip and LIGGGHTS: the bench scene's lattice
     /// (4.6 mm, seeded jitter up to 0.2 mm per axis, about 12 layers), footprint scaled with N.
@@ -321,7 +324,15 @@ fn main() -> ExitCode {
             error_bound,
             threads,
             out,
-        } => speed_accuracy::speed_accuracy(&scene, &dt_fractions, error_bound, threads, &out),
+            plot_only,
+        } => {
+            if plot_only {
+                speed_accuracy::redraw(&out)
+            } else {
+                let scene = scene.unwrap_or_default();
+                speed_accuracy::speed_accuracy(&scene, &dt_fractions, error_bound, threads, &out)
+            }
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -442,6 +442,23 @@ pub fn speed_accuracy(
     Ok(())
 }
 
+/// Redraws `out/plot.png` from `out/data.csv`.
+pub fn redraw(out: &Path) -> Res {
+    register_font()?;
+    let csv_path = out.join("data.csv");
+    let text = std::fs::read_to_string(&csv_path)
+        .map_err(|e| format!("cannot read {}: {e}", csv_path.display()))?;
+    let rows: Vec<String> = text
+        .lines()
+        .skip(1)
+        .filter(|l| !l.is_empty())
+        .map(str::to_string)
+        .collect();
+    plot(&rows, &out.join("plot.png"))?;
+    println!("plot: {}", out.join("plot.png").display());
+    Ok(())
+}
+
 fn level_colour(level: &str) -> RGBColor {
     match level {
         "analytic" => RGBColor(120, 120, 120),
