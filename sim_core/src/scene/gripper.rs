@@ -249,12 +249,13 @@ impl GripperSpec {
     /// The recipe of a DEM level for this scene (`None` at the analytic level). The savings
     /// and the measurements that justify them are in the README ("Fidelity levels"):
     /// - `medium`: spheres of twice the radius (8 x fewer; the critical step doubles) and a
-    ///   level-2 membrane (320 triangles, whose edges are still longer than a sphere's
-    ///   diameter, so no sphere slips between vertices);
+    ///   level-2 membrane (320 triangles; the spring constant does not depend on the level);
+    ///   9.3 % (EPS) and 9.7 % (glass) off `full` on the immersion force;
     /// - `coarse`: `medium`, plus mass scaling x [`COARSE_PROCESS_MASS_SCALE`] in the grip
-    ///   process (immersion at 0.1 m/s and a pump lag of 20 ms are slow against the granulate's
-    ///   elastic waves) and [`COARSE_STEP_FRACTION`] of the critical step (the stability map
-    ///   runs stable to 0.5 x at E >= 1e7 Pa);
+    ///   process (immersion at 0.1 m/s and a pump lag of 20 ms are slow against the light EPS
+    ///   fill's dynamics: 12.2 % off; for the heavy glass fill they are not: 212 %) and
+    ///   [`COARSE_STEP_FRACTION`] of the critical step (the largest before the overlaps jump;
+    ///   every level diverges at 0.8);
     /// - `full`: the scene as written.
     pub fn recipe(fidelity: Fidelity) -> Option<Recipe> {
         let medium = Recipe {

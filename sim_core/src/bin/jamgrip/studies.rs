@@ -255,6 +255,12 @@ pub fn hollow_sphere(
         }
         println!("pressure_pa: {:.6}", spec.analytic_pressure()?);
         println!("bulk_poisson_ratio: {}", spec.bulk_poisson_ratio);
+        if let Some(e) = youngs {
+            println!(
+                "note: the analytic level does not depend on the granulate's E ({e:e} Pa); \
+                 --fidelity coarse|medium|full runs the DEM"
+            );
+        }
         return Ok(());
     }
     let spec = spec.at_fidelity(fidelity);
