@@ -752,8 +752,9 @@ impl DemWorld {
     /// Mass scaling for quasi-static phases: multiplies the mass and moment of inertia of every
     /// sphere and every membrane vertex by `factor` and divides gravity by it, so every weight
     /// and every static force stays as it was while the dynamics slow down. The critical step
-    /// grows by `sqrt(factor)` (the limits are recomputed; the step itself is the caller's to
-    /// change with [`DemWorld::set_time_step`]). Contact damping follows the reduced masses and
+    /// grows by `factor^(1/2)` where the Rayleigh or the spring limit binds and by
+    /// `factor^(2/5)` where the Hertz contact time does (`t_c ~ m*^(2/5)`); the limits are
+    /// recomputed, the step itself is the caller's to change with [`DemWorld::set_time_step`]. Contact damping follows the reduced masses and
     /// the membrane dashpots are rescaled, so restitution and damping ratios are unchanged. It is
     /// valid while inertia forces stay small beside the contact forces: the caller's claim, to
     /// be measured against an unscaled run. The divergence detector's energy reference is taken

@@ -104,7 +104,8 @@ pub struct GripperSpec {
     pub time_step_fraction: Option<f64>,
     /// Mass scaling of the grip process: after settling, the inertia of spheres and membrane
     /// is multiplied by this and gravity divided by it ([`DemWorld::scale_inertia`]), so the
-    /// quasi-static process runs at a step `sqrt` of it longer. Valid: [1, 1e6]; 1 = none.
+    /// quasi-static process runs at a step between s^(2/5) and s^(1/2) times longer (s this
+    /// scale). Valid: [1, 1e6]; 1 = none.
     #[serde(default = "one")]
     pub process_mass_scale: f64,
     /// The level runs use unless told otherwise: the cheapest one within this scene's error
