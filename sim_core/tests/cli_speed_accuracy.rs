@@ -213,6 +213,7 @@ fn each_shipped_scene_defaults_to_the_cheapest_level_within_its_bound() {
         ("hollow_sphere", default_of("hollow_sphere")),
         ("gripper_eps", default_of("gripper_eps")),
         ("gripper_glass", default_of("gripper_glass")),
+        ("gripper_sweep", default_of("gripper_sweep")),
     ] {
         let mine: Vec<&Row> = rows.iter().filter(|r| r.get("scene") == scene).collect();
         assert!(
