@@ -1,7 +1,8 @@
 //! The QoS profiles of the suite. Streams are reliable and volatile (a rustdds transient-local
 //! writer was seen to hand late joiners stale samples, DESIGN.md section 4); latched state
 //! (`force/holding_force`, `grip/phase`) is reliable, transient-local, depth 1, checked by a late
-//! rclpy subscriber in the interop tests.
+//! rclpy subscriber in the interop tests. A late joiner gets the latest sample only thanks to the
+//! vendored rustdds fix (`vendor/README.md`, tested by `nodes/tests/late_joiner.rs`).
 
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::QosProfile;
