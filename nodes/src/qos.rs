@@ -2,7 +2,7 @@
 //! writer was seen to hand late joiners stale samples, DESIGN.md section 4); latched state
 //! (`force/holding_force`, `grip/phase`) is reliable, transient-local, depth 1, checked by a late
 //! rclpy subscriber in the interop tests. A late joiner gets the latest sample only thanks to the
-//! vendored rustdds fix (`vendor/README.md`, tested by `nodes/tests/late_joiner.rs`).
+//! vendored rustdds fix (`vendor/README.md`, tested below).
 
 use ros2_client::qos::{Durability, History, WhenFull};
 use ros2_client::QosProfile;
@@ -47,4 +47,144 @@ pub fn services() -> QosProfile {
 /// Markers and diagnostics: reliable, depth 10.
 pub fn status() -> QosProfile {
     reliable(10)
+}
+
+#[cfg(test)]
+/// A late-joining transient-local reader gets the writer's latest KEEP_LAST `depth` samples and
+/// nothing older: the guarantee the latched topics (`force/holding_force`, `grip/phase`) give
+/// `ros2 topic echo --once`. Stock rustdds 0.15.1 sent a late joiner every sample written since
+/// its last cache cleaning (up to 6 s of history); the fix is in `vendor/rustdds` (see
+/// `vendor/README.md`), and this test fails without it (measured: all 5 samples delivered).
+///
+/// Three participants in this process on a domain of their own, writer and readers on the wire.
+mod late_joiner_tests {
+    use std::time::{Duration, Instant};
+
+    use rustdds::no_key::{DataReader, DataWriter};
+    use rustdds::policy::{Durability, History, Reliability};
+    use rustdds::{
+        CDRDeserializerAdapter, CDRSerializerAdapter, DomainParticipant, QosPolicyBuilder,
+        TopicKind,
+    };
+    use rustdds::{DataWriterStatus, StatusEvented};
+
+    type Reader = DataReader<u32, CDRDeserializerAdapter<u32>>;
+    const TYPE: &str = "std_msgs::msg::dds_::UInt32_";
+    type Writer = DataWriter<u32, CDRSerializerAdapter<u32>>;
+
+    fn qos(history: History) -> rustdds::QosPolicies {
+        QosPolicyBuilder::new()
+            .reliability(Reliability::Reliable {
+                max_blocking_time: rustdds::Duration::from_millis(100),
+            })
+            .durability(Durability::TransientLocal)
+            .history(history)
+            .build()
+    }
+
+    /// Every sample `reader` receives within `window`, in order.
+    fn collect(reader: &mut Reader, until: impl Fn(&[u32]) -> bool, window: Duration) -> Vec<u32> {
+        let mut got = Vec::new();
+        let end = Instant::now() + window;
+        while Instant::now() < end && !until(&got) {
+            while let Ok(Some(s)) = reader.take_next_sample() {
+                got.push(s.into_value());
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        while let Ok(Some(s)) = reader.take_next_sample() {
+            got.push(s.into_value());
+        }
+        got
+    }
+
+    fn late_joiner_receives(domain: u16, writer_depth: i32) -> (Vec<u32>, Vec<u32>) {
+        let wp = DomainParticipant::new(domain).expect("writer participant");
+        let rp = DomainParticipant::new(domain).expect("reader participant");
+        let topic_name = format!("late_joiner_depth_{writer_depth}");
+        let wq = qos(History::KeepLast {
+            depth: writer_depth,
+        });
+        let wt = wp
+            .create_topic(topic_name.clone(), TYPE.into(), &wq, TopicKind::NoKey)
+            .unwrap();
+        let rt = rp
+            .create_topic(topic_name.clone(), TYPE.into(), &wq, TopicKind::NoKey)
+            .unwrap();
+        let writer: Writer = wp
+            .create_publisher(&wq)
+            .unwrap()
+            .create_datawriter_no_key_cdr(&wt, None)
+            .unwrap();
+        // A reader present from the start, keeping everything: the samples are delivered and
+        // acknowledged while it listens, as the suite's own subscribers do.
+        let subscriber = rp.create_subscriber(&qos(History::KeepAll)).unwrap();
+        let mut early: Reader = subscriber
+            .create_datareader_no_key_cdr(&rt, Some(qos(History::KeepAll)))
+            .unwrap();
+        let t0 = Instant::now();
+        let mut matched = false;
+        while !matched && t0.elapsed() < Duration::from_secs(10) {
+            match writer.try_recv_status() {
+                Some(DataWriterStatus::PublicationMatched { .. }) => matched = true,
+                Some(_) => {}
+                None => std::thread::sleep(Duration::from_millis(20)),
+            }
+        }
+        assert!(matched, "the early reader matched the writer within 10 s");
+        for v in 1..=5u32 {
+            writer.write(v, None).unwrap();
+        }
+        let early_got = collect(&mut early, |g| g.len() >= 5, Duration::from_secs(5));
+        assert!(
+            writer
+                .wait_for_acknowledgments(Duration::from_secs(5))
+                .unwrap(),
+            "samples acknowledged"
+        );
+        // Well inside rustdds's 6 s cache-cleaning period of the writer.
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "setup took {:?}",
+            t0.elapsed()
+        );
+        // The late joiner in a participant of its own: readers of one rustdds participant share
+        // its topic cache, so a second reader beside `early` would read `early`'s samples.
+        let lp = DomainParticipant::new(domain).expect("late reader participant");
+        let lt = lp
+            .create_topic(topic_name, TYPE.into(), &wq, TopicKind::NoKey)
+            .unwrap();
+        let mut late: Reader = lp
+            .create_subscriber(&qos(History::KeepAll))
+            .unwrap()
+            .create_datareader_no_key_cdr(&lt, Some(qos(History::KeepAll)))
+            .unwrap();
+        let late_got = collect(&mut late, |_| false, Duration::from_millis(1500));
+        (early_got, late_got)
+    }
+
+    fn test_domain(offset: u16) -> u16 {
+        // Away from the interop tests' random domains (1..=201) and from each other.
+        210 + (std::process::id() % 10) as u16 * 2 + offset
+    }
+
+    #[test]
+    fn a_late_joiner_of_a_keep_last_1_writer_gets_only_the_latest_sample() {
+        let (early, late) = late_joiner_receives(test_domain(0), 1);
+        println!("depth 1: early reader got {early:?}, late joiner got {late:?}");
+        assert_eq!(early, vec![1, 2, 3, 4, 5]);
+        assert_eq!(
+            late,
+            vec![5],
+            "a KEEP_LAST(1) writer owes a late joiner its latest sample only"
+        );
+    }
+
+    #[test]
+    fn a_late_joiner_of_a_keep_last_3_writer_gets_the_latest_three_in_order() {
+        let (early, late) = late_joiner_receives(test_domain(1), 3);
+        println!("depth 3: early reader got {early:?}, late joiner got {late:?}");
+        assert_eq!(early, vec![1, 2, 3, 4, 5]);
+        assert_eq!(late, vec![3, 4, 5]);
+    }
 }
