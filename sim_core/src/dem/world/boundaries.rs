@@ -18,7 +18,9 @@
 //!
 //! Candidate sphere-triangle pairs (within `r + skin`) and vertex-triangle pairs for the
 //! self-intersection tracking (within `skin`) come from a hash grid of the triangles, rebuilt
-//! when the spheres and vertices together may have moved a skin.
+//! when the spheres and vertices together may have moved a skin; a point outside a triangle's
+//! bounding box grown by the reach skips the exact distance (half the builds' cost in the
+//! coarse grip, README "Fidelity levels").
 
 use std::collections::HashMap;
 
@@ -95,6 +97,8 @@ pub(super) struct Boundaries {
     pub builds: u64,
     scratch: Vec<Candidate>,
     slot_of: Vec<u32>,
+    /// Bounding boxes of every membrane's triangles, `[m][t]` (scratch of the list builds).
+    boxes: Vec<Vec<(Vec3, Vec3)>>,
 }
 
 impl Boundaries {
@@ -205,11 +209,13 @@ impl Boundaries {
         // Each triangle goes into every cell its box, grown by the margin, touches; a point then
         // only looks at its own cell.
         let mut grid: HashMap<[i64; 3], Vec<(u16, u32)>> = HashMap::new();
+        refresh_boxes(&self.membranes, &mut self.boxes);
+        let boxes = std::mem::take(&mut self.boxes);
         for (mi, m) in self.membranes.iter().enumerate() {
             for t in 0..m.triangles.len() {
-                let [a, b, c] = m.corners(t);
-                let lo = a.inf(&b).inf(&c).add_scalar(-margin);
-                let hi = a.sup(&b).sup(&c).add_scalar(margin);
+                let (lo, hi) = boxes[mi][t];
+                let lo = lo.add_scalar(-margin);
+                let hi = hi.add_scalar(margin);
                 let (kl, kh) = (key(&lo), key(&hi));
                 for x in kl[0]..=kh[0] {
                     for y in kl[1]..=kh[1] {
@@ -227,10 +233,14 @@ impl Boundaries {
             let Some(list) = grid.get(&key(x)) else {
                 continue;
             };
+            let reach = radius[i] + skin;
             for &(mi, t) in list {
+                if !near_box(&boxes[mi as usize][t as usize], x, reach) {
+                    continue;
+                }
                 let [a, b, c] = self.membranes[mi as usize].corners(t as usize);
                 let d = (closest_point(x, &a, &b, &c).point - x).norm();
-                if d < radius[i] + skin {
+                if d < reach {
                     pairs.push(TrianglePair {
                         particle: i as u32,
                         membrane: mi,
@@ -263,7 +273,10 @@ impl Boundaries {
                     continue;
                 };
                 for &(mj, t) in list {
-                    if mj as usize != mi || m.vertex_triangles[v].contains(&t) {
+                    if mj as usize != mi
+                        || !near_box(&boxes[mi][t as usize], x, skin)
+                        || m.vertex_triangles[v].contains(&t)
+                    {
                         continue;
                     }
                     let [a, b, c] = m.triangles[t as usize].map(|q| m.position[q as usize]);
@@ -284,6 +297,7 @@ impl Boundaries {
             }
             m.tracked = tracked;
         }
+        self.boxes = boxes;
     }
 
     /// Steps 1-4: zeroes the vertex forces and object loads, evaluates every sphere-triangle,
@@ -475,7 +489,8 @@ impl Boundaries {
                 for t in 0..m.triangles.len() {
                     let [a, b, c] = m.corners(t);
                     // Cheap rejection: a triangle wholly farther than the radius.
-                    let reach = obj.radius + (b - a).norm().max((c - a).norm());
+                    let reach =
+                        obj.radius + (b - a).norm_squared().max((c - a).norm_squared()).sqrt();
                     if (a - obj.center).norm_squared() > reach * reach {
                         touching[t] = false;
                         continue;
@@ -549,6 +564,25 @@ impl Boundaries {
             + self.object_history.capacity() * std::mem::size_of::<Vec3>()
             + self.object_touching.capacity()
     }
+}
+
+/// Refreshes `boxes[m][t]`, the axis-aligned bounding box of triangle `t` of membrane `m`.
+fn refresh_boxes(membranes: &[Membrane], boxes: &mut Vec<Vec<(Vec3, Vec3)>>) {
+    boxes.resize_with(membranes.len(), Vec::new);
+    for (m, b) in membranes.iter().zip(boxes.iter_mut()) {
+        b.clear();
+        b.extend((0..m.triangles.len()).map(|t| {
+            let [a, b, c] = m.corners(t);
+            (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
+        }));
+    }
+}
+
+/// Whether `x` lies in the box `(lo, hi)` grown by `reach` (m): a point within `reach` of a
+/// triangle always does, so a point outside is farther, and the exact distance is not needed.
+#[inline]
+fn near_box((lo, hi): &(Vec3, Vec3), x: &Vec3, reach: f64) -> bool {
+    (0..3).all(|k| x[k] >= lo[k] - reach && x[k] <= hi[k] + reach)
 }
 
 /// Decides which overlapping candidates of one body against one membrane are contacts. A face
