@@ -49,14 +49,15 @@ pub fn status() -> QosProfile {
     reliable(10)
 }
 
-#[cfg(test)]
 /// A late-joining transient-local reader gets the writer's latest KEEP_LAST `depth` samples and
 /// nothing older: the guarantee the latched topics (`force/holding_force`, `grip/phase`) give
 /// `ros2 topic echo --once`. Stock rustdds 0.15.1 sent a late joiner every sample written since
 /// its last cache cleaning (up to 6 s of history); the fix is in `vendor/rustdds` (see
 /// `vendor/README.md`), and this test fails without it (measured: all 5 samples delivered).
 ///
-/// Three participants in this process on a domain of their own, writer and readers on the wire.
+/// Three participants in this process on a domain of their own, writer and readers on the wire;
+/// the writer has the suite's [`latched`] profile (and the same with depth 3).
+#[cfg(test)]
 mod late_joiner_tests {
     use std::time::{Duration, Instant};
 
@@ -69,9 +70,10 @@ mod late_joiner_tests {
     use rustdds::{DataWriterStatus, StatusEvented};
 
     type Reader = DataReader<u32, CDRDeserializerAdapter<u32>>;
-    const TYPE: &str = "std_msgs::msg::dds_::UInt32_";
     type Writer = DataWriter<u32, CDRSerializerAdapter<u32>>;
+    const TYPE: &str = "std_msgs::msg::dds_::UInt32_";
 
+    /// The readers' QoS: reliable, transient-local, keeping every sample they get.
     fn qos(history: History) -> rustdds::QosPolicies {
         QosPolicyBuilder::new()
             .reliability(Reliability::Reliable {
@@ -98,13 +100,12 @@ mod late_joiner_tests {
         got
     }
 
-    fn late_joiner_receives(domain: u16, writer_depth: i32) -> (Vec<u32>, Vec<u32>) {
+    /// What an early and a late reader receive of `1..=5` written with `writer_qos`.
+    fn late_joiner_receives(domain: u16, writer_qos: super::QosProfile) -> (Vec<u32>, Vec<u32>) {
         let wp = DomainParticipant::new(domain).expect("writer participant");
         let rp = DomainParticipant::new(domain).expect("reader participant");
-        let topic_name = format!("late_joiner_depth_{writer_depth}");
-        let wq = qos(History::KeepLast {
-            depth: writer_depth,
-        });
+        let topic_name = format!("late_joiner_{domain}");
+        let wq = rustdds::QosPolicies::from(writer_qos);
         let wt = wp
             .create_topic(topic_name.clone(), TYPE.into(), &wq, TopicKind::NoKey)
             .unwrap();
@@ -170,7 +171,7 @@ mod late_joiner_tests {
 
     #[test]
     fn a_late_joiner_of_a_keep_last_1_writer_gets_only_the_latest_sample() {
-        let (early, late) = late_joiner_receives(test_domain(0), 1);
+        let (early, late) = late_joiner_receives(test_domain(0), super::latched());
         println!("depth 1: early reader got {early:?}, late joiner got {late:?}");
         assert_eq!(early, vec![1, 2, 3, 4, 5]);
         assert_eq!(
@@ -182,7 +183,8 @@ mod late_joiner_tests {
 
     #[test]
     fn a_late_joiner_of_a_keep_last_3_writer_gets_the_latest_three_in_order() {
-        let (early, late) = late_joiner_receives(test_domain(1), 3);
+        let depth_3 = super::latched().history(super::History::KeepLast { depth: 3 });
+        let (early, late) = late_joiner_receives(test_domain(1), depth_3);
         println!("depth 3: early reader got {early:?}, late joiner got {late:?}");
         assert_eq!(early, vec![1, 2, 3, 4, 5]);
         assert_eq!(late, vec![3, 4, 5]);
