@@ -97,8 +97,6 @@ pub(super) struct Boundaries {
     pub builds: u64,
     scratch: Vec<Candidate>,
     slot_of: Vec<u32>,
-    /// Bounding boxes of every membrane's triangles, `[m][t]` (scratch of the list builds).
-    boxes: Vec<Vec<(Vec3, Vec3)>>,
 }
 
 impl Boundaries {
@@ -209,8 +207,7 @@ impl Boundaries {
         // Each triangle goes into every cell its box, grown by the margin, touches; a point then
         // only looks at its own cell.
         let mut grid: HashMap<[i64; 3], Vec<(u16, u32)>> = HashMap::new();
-        refresh_boxes(&self.membranes, &mut self.boxes);
-        let boxes = std::mem::take(&mut self.boxes);
+        let boxes = triangle_boxes(&self.membranes);
         for (mi, m) in self.membranes.iter().enumerate() {
             for t in 0..m.triangles.len() {
                 let (lo, hi) = boxes[mi][t];
@@ -297,7 +294,6 @@ impl Boundaries {
             }
             m.tracked = tracked;
         }
-        self.boxes = boxes;
     }
 
     /// Steps 1-4: zeroes the vertex forces and object loads, evaluates every sphere-triangle,
@@ -566,16 +562,19 @@ impl Boundaries {
     }
 }
 
-/// Refreshes `boxes[m][t]`, the axis-aligned bounding box of triangle `t` of membrane `m`.
-fn refresh_boxes(membranes: &[Membrane], boxes: &mut Vec<Vec<(Vec3, Vec3)>>) {
-    boxes.resize_with(membranes.len(), Vec::new);
-    for (m, b) in membranes.iter().zip(boxes.iter_mut()) {
-        b.clear();
-        b.extend((0..m.triangles.len()).map(|t| {
-            let [a, b, c] = m.corners(t);
-            (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
-        }));
-    }
+/// `[m][t]`: the axis-aligned bounding box `(lo, hi)` of triangle `t` of membrane `m`.
+fn triangle_boxes(membranes: &[Membrane]) -> Vec<Vec<(Vec3, Vec3)>> {
+    membranes
+        .iter()
+        .map(|m| {
+            (0..m.triangles.len())
+                .map(|t| {
+                    let [a, b, c] = m.corners(t);
+                    (a.inf(&b).inf(&c), a.sup(&b).sup(&c))
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Whether `x` lies in the box `(lo, hi)` grown by `reach` (m): a point within `reach` of a
