@@ -463,6 +463,77 @@ def test_namespaces_move_every_name_and_two_grippers_do_not_cross_talk(ros, star
     assert all(left.alive().values()) and all(right.alive().values())
 
 
+def test_a_lost_stage_trajectory_is_re_sent_and_one_never_acted_on_fails_the_cycle(ros, start_suite):
+    """The suite without stage_controller, and an rclpy stand-in stage in its place that answers
+    every clock tick with its joint state (the lockstep) and follows trajectories, but drops the
+    ones it is told to: as a command lost in a fresh peer's discovery gap (DESIGN.md section 4)."""
+    ns = "/lossy_stage"
+    start_suite(ns=ns, nodes=[n for n in NODES if n != "stage_controller"], remaps=[f"/clock:={ns}/clock"])
+    wait_for_nodes(ros, ns, [n for n in NODES if n != "stage_controller"])
+    stage = {"z": -0.005, "v": 0.0, "now": 0.0, "plan": None, "drop": 0, "got": [], "dropped": 0}
+    secs = lambda t: t.sec + t.nanosec * 1e-9
+
+    def on_trajectory(m):
+        t0, p = secs(m.header.stamp), m.points[0]
+        target, t1 = p.positions[0], secs(m.header.stamp) + secs(p.time_from_start)
+        stage["got"].append((round(t0, 4), target))
+        if abs(target - stage["z"]) > 1e-9 and stage["drop"] > 0:
+            stage["drop"] -= 1
+            stage["dropped"] += 1
+            return
+        stage["plan"] = (max(t0, stage["now"]), stage["z"], t1, target)
+
+    def on_clock(m):
+        t = secs(m.clock)
+        stage["now"], stage["v"] = t, 0.0
+        if stage["plan"]:
+            t0, z0, t1, z1 = stage["plan"]
+            if t >= t1:
+                stage["z"], stage["plan"] = z1, None
+            elif t > t0:
+                stage["z"], stage["v"] = z0 + (z1 - z0) * (t - t0) / (t1 - t0), (z1 - z0) / (t1 - t0)
+        js = JointState(name=["stage_z"], position=[stage["z"]], velocity=[stage["v"]], effort=[0.0])
+        js.header.stamp, js.header.frame_id = m.clock, "gripper"
+        joints.publish(js)
+
+    def on_stop(req, res):
+        stage["plan"] = None
+        res.success, res.message = True, f"stopped at {stage['z']:.6f} m"
+        return res
+
+    joints = ros.create_publisher(JointState, f"{ns}/stage/joint_states", 100)
+    subs = [ros.create_subscription(JointTrajectory, f"{ns}/stage/joint_trajectory", on_trajectory, 10),
+            ros.create_subscription(Clock, f"{ns}/clock", on_clock, 10)]
+    stop = ros.create_service(Trigger, f"{ns}/stage/stop", on_stop)
+    spin_until(ros, lambda: joints.get_subscription_count() >= 2, 20.0, "gripper_sim and grip_cycle reading the stand-in")
+    spin_until(ros, lambda: ros.count_publishers(f"{ns}/stage/joint_trajectory") >= 1, 20.0, "grip_cycle's trajectory writer")
+    spin_for(ros, 3.5)  # past the asymmetric discovery gap, both ways
+    immersion = 0.015
+
+    def cycle(drop):
+        spin_until(ros, lambda: stage["plan"] is None, 10.0, "the stand-in stage at rest")
+        stage["drop"], stage["got"], stage["dropped"] = drop, [], 0
+        r = run_cycle(ros, ns)
+        sent = [t0 for t0, z in stage["got"] if z == immersion]
+        print(f"  dropping {drop}: {stage['dropped']} dropped, immersion trajectories stamped {sent}")
+        return r, sent
+
+    lossy, sent = cycle(1)
+    assert lossy.success, lossy.message
+    assert stage["dropped"] == 1 and len(sent) == 2 and sent[1] > sent[0], stage["got"]
+    clean, sent = cycle(0)
+    assert clean.success and len(sent) == 1, (clean.message, stage["got"])
+    print(f"holding force with one trajectory re-sent {holding_force(lossy):.6f} N, none lost {holding_force(clean):.6f} N")
+    assert holding_force(lossy) == pytest.approx(holding_force(clean), rel=0.02) and holding_force(clean) > 10.0
+    never, sent = cycle(1000)
+    assert not never.success and len(sent) == 3, (never.message, stage["got"])
+    assert "stage/joint_trajectory" in never.message and "3 sends" in never.message, never.message
+    for s in subs:
+        ros.destroy_subscription(s)
+    ros.destroy_publisher(joints)
+    ros.destroy_service(stop)
+
+
 def test_the_force_estimator_filters_detects_contact_and_reports_a_release(ros, start_suite):
     start_suite(ns="/bench_fe", nodes=["force_estimator"], params={"force_estimator": {"use_sim_time": "false"}})
     wait_for_nodes(ros, "/bench_fe", ["force_estimator"])

@@ -10,7 +10,9 @@
 //! `holding_force_n: <N>`, the largest pulling force (`max(-force_z)` of `force/estimate`) of the
 //! pull, and `valid: false` when gripper_sim reported the run outside the contact law's valid
 //! range (an overlap beyond the scene's limit; `valid: true` otherwise). All waits are in sim time; trajectories are stamped `lead_time` ahead so the stage
-//! follows them in the simulation's own time.
+//! follows them in the simulation's own time. Every move the cycle waits on is confirmed: a
+//! stage that has not moved toward the target `command_confirm_time` after the trajectory was
+//! due gets it again, planned from now (at most `command_attempts` sends, then the cycle fails).
 //!
 //! `grip` / `release` (Trigger) are the robot-stack verbs: jam (evacuate, wait
 //! `evacuation_time`; the phase stays `evacuation` while held) and unjam (vent, back to `idle`).
@@ -76,6 +78,19 @@ fn specs() -> Vec<ParamSpec> {
             0.005,
             Kind::closed(0.0, 1.0),
             "Trajectories start this far ahead of now, s (so they arrive before they are due)",
+        ),
+        ParamSpec::double(
+            "command_confirm_time",
+            0.05,
+            Kind::positive_up_to(0.0, 10.0),
+            "A stage that has not left its position this long after a trajectory was due did not get it (or refused it): the trajectory is planned again from now and re-sent, s of sim time",
+        ),
+        ParamSpec::integer(
+            "command_attempts",
+            3,
+            1,
+            100,
+            "Most sends of one stage trajectory before the cycle fails",
         ),
         ParamSpec::double(
             "ready_timeout",
@@ -388,9 +403,55 @@ impl Cycle {
         }
     }
 
+    /// Moves the stage to `target` (m) at `speed` (m/s) and confirms the stage acts on it;
+    /// returns the time the move ends, s.
+    ///
+    /// A command is a single sample on a reliable volatile topic, so it can be lost for good in
+    /// the discovery gap of a freshly started peer (DESIGN.md section 4; seen once in CI: two
+    /// grippers started together, the second one's immersion trajectory never arrived) or
+    /// arrive after it was due and be refused. A stage still at its position
+    /// `command_confirm_time` after the trajectory was due to start did not take it: the
+    /// trajectory is planned again from now and re-sent, at most `command_attempts` sends in
+    /// all. A re-sent trajectory has the same speed, so the motion it gives is the planned one,
+    /// only later.
+    async fn move_confirmed(&self, target: f64, speed: f64, deadline: f64) -> Result<f64, String> {
+        let v = self.values();
+        let from = self.state.lock().unwrap().stage_z;
+        let (start, end) = self.move_to(target, speed)?;
+        if (target - from).abs() < 1e-9 {
+            return Ok(end); // already there: nothing to confirm
+        }
+        let attempts = v.i64("command_attempts");
+        let confirm = v.f64("command_confirm_time");
+        let toward = (target - from).signum();
+        let moved = |s: &State| (s.stage_z - from) * toward > 1e-9;
+        let mut due = start;
+        let mut end = end;
+        for sent in 1..=attempts {
+            if self.wait(due + confirm, deadline, moved).await? {
+                return Ok(end);
+            }
+            if sent == attempts {
+                break;
+            }
+            self.node.log(
+                LogLevel::Warn,
+                &format!(
+                    "the stage did not act on the trajectory to {target} m within {confirm} s of its start \
+                     (send {sent} of {attempts}): planning it again from now and re-sending"
+                ),
+            );
+            (due, end) = self.move_to(target, speed)?;
+        }
+        Err(format!(
+            "the stage did not act on stage/joint_trajectory to {target} m in {attempts} sends \
+             (it stayed at {from} m; is stage_controller subscribed? a refusal's reason is on /rosout)"
+        ))
+    }
+
     /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), starting
-    /// `lead_time` from now; returns the time it ends, s.
-    fn move_to(&self, target: f64, speed: f64) -> Result<f64, String> {
+    /// `lead_time` from now; returns the times it starts and ends, s.
+    fn move_to(&self, target: f64, speed: f64) -> Result<(f64, f64), String> {
         let v = self.values();
         let z = self.state.lock().unwrap().stage_z;
         if !z.is_finite() {
@@ -414,7 +475,7 @@ impl Cycle {
         self.trajectory_pub
             .publish(msg)
             .map_err(|e| format!("stage/joint_trajectory: {e:?}"))?;
-        Ok(start + duration)
+        Ok((start, start + duration))
     }
 
     /// Waits in sim time until `done` holds or `until` (s) has passed (then `Ok(false)`), failing
@@ -519,7 +580,9 @@ impl Cycle {
         mark("fluidize", self);
         self.call(&self.fluidize, "vacuum/fluidize").await?;
         let start = v.f64("start_position");
-        let at_start = self.move_to(start, v.f64("approach_speed"))?;
+        let at_start = self
+            .move_confirmed(start, v.f64("approach_speed"), deadline)
+            .await?;
         self.wait(
             at_start.max(self.node.now() + v.f64("fluidize_time")),
             deadline,
@@ -530,7 +593,9 @@ impl Cycle {
 
         mark("immersion", self);
         let target = v.f64("indentation_depth");
-        let end = self.move_to(target, v.f64("approach_speed"))?;
+        let end = self
+            .move_confirmed(target, v.f64("approach_speed"), deadline)
+            .await?;
         self.wait(end, deadline, |_| false).await?;
         let reached = self
             .wait(end + 1.0, deadline, |s| (s.stage_z - target).abs() < 1e-6)
@@ -556,7 +621,9 @@ impl Cycle {
             s.contact_in_pull = false;
         }
         let out = target - v.f64("pull_distance");
-        let end = self.move_to(out, v.f64("pull_speed"))?;
+        let end = self
+            .move_confirmed(out, v.f64("pull_speed"), deadline)
+            .await?;
         let window = v.f64("release_window");
         let node = self.node.clone();
         self.wait(end + 1.0, deadline, |s| {
@@ -571,7 +638,7 @@ impl Cycle {
         };
         mark("done", self);
         self.call(&self.vent, "vacuum/vent").await?;
-        self.move_to(start, v.f64("pull_speed"))?;
+        self.move_to(start, v.f64("pull_speed"))?; // confirmed by the next cycle's first move
         Ok(format!(
             "holding_force_n: {peak:.9}; valid: {}; released: {}; first contact: {}; phases: {}",
             !invalid,
