@@ -8,11 +8,11 @@ gripper_sim:
     fidelity: default             # default (the scene's default_fidelity) | analytic | coarse | medium | full; applied at sim/reset
     max_real_time_factor: 1.0     # sim s per wall s at most; 0 = unthrottled
     seed: 1                       # packing seed (coarse, full); applied at sim/reset
-    control_period: 0.001         # s of sim time per clock tick (the lockstep period)
+    control_period: 0.0           # s of sim time per clock tick (the lockstep period); 0: by fidelity (2 ms at coarse, else 1 ms)
     ambient_pressure: 101325.0    # Pa
     marker_period: 0.2            # s of wall time between sim/markers
     lockstep_timeout: 1.0         # s of wall time to wait for a controller's answer
-    threads: 2                    # DEM force loop threads; applied at sim/reset
+    threads: 0                    # DEM force loop threads, 0: by fidelity (1 at coarse, else 2); applied at sim/reset
 vacuum_controller:
   ros__parameters:
     ambient_pressure: 101325.0    # Pa

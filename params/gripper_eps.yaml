@@ -45,8 +45,9 @@ gripper_sim:
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
       # The cheapest level within 15 % of full on the largest immersion force (jamgrip
-      # speed-accuracy --scene gripper_eps): coarse, 12.2 % at 5.5 s a cycle against full's 307 s
-      # (README, "Fidelity levels"). The holding force is 0 N at every DEM level (issue 4).
+      # speed-accuracy --scene gripper_eps): coarse, 4.5 % at 1.1 s a cycle against full's 292 s,
+      # its grip process 1.29 x real time (README, "Fidelity levels"). The holding force is 0 N
+      # at every DEM level (issue 4).
       default_fidelity: coarse
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1

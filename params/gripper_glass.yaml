@@ -45,8 +45,8 @@ gripper_sim:
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
       # The cheapest level within 15 % of full on the largest immersion force (jamgrip
-      # speed-accuracy --scene gripper_glass): medium, 9.7 % at 24.5 s a cycle against full's
-      # 307 s. coarse is 212 % off here: the mass scaling x 10 that EPS tolerates makes the
+      # speed-accuracy --scene gripper_glass): medium, 9.7 % at 24.8 s a cycle against full's
+      # 325 s. coarse is 117 % off here: the mass scaling x 10 that EPS tolerates makes the
       # heavy glass fill's inertia push back (README, "Fidelity levels").
       default_fidelity: medium
       neighbor_skin: 0.0004           # m

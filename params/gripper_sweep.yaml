@@ -44,8 +44,8 @@ gripper_sim:
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
       # The cheapest level within 15 % of full on the largest immersion force at E = 1e8 Pa
-      # (jamgrip speed-accuracy --scene gripper_sweep): medium, 1.8 % at 12.7 s a cycle against
-      # full's 156 s; coarse is 96 % off (the mass scaling fails for heavy grains, as on glass).
+      # (jamgrip speed-accuracy --scene gripper_sweep): medium, 1.7 % at 12.6 s a cycle against
+      # full's 128 s; coarse is 43 % off (the mass scaling fails for heavy grains, as on glass).
       default_fidelity: medium
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1

@@ -178,3 +178,36 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
     assert!(volume_at(Phase::Pull) < 0.95 * volume_at(Phase::Evacuation));
     assert!(r.holding_force.is_finite() && r.holding_force >= 0.0);
 }
+
+#[test]
+fn a_nodes_control_period_is_whole_steps_and_the_scenes_own_period_is_unchanged() {
+    // gripper_sim exchanges state with its controllers once per its own `control_period`
+    // (1 ms), not the scene's 0.2 ms: the rig steps the nearest whole number of steps.
+    let spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let packing = spec.pack().unwrap();
+    let mut own = spec.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    let mut over = spec.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    let (dt, period) = (own.world.time_step(), own.period());
+    // At a constant pressure difference the hold of advance_over changes nothing.
+    let dp = own.world.membranes()[0].pressure_difference();
+    for _ in 0..20 {
+        let target = own.stage_position() + 0.1 * period; // 0.1 m/s up
+        let a = own.advance(target, dp).unwrap();
+        let b = over.advance_over(target, dp, period).unwrap();
+        assert_eq!(a, b, "the scene's own period through advance_over");
+    }
+    assert_eq!(own.world.step_count(), over.world.step_count());
+    assert_eq!(own.stage_position(), over.stage_position());
+    let p = over.period_near(1e-3);
+    let n = (p / dt).round();
+    println!("dt {dt:.6e} s: the scene's period {period:.6e} s, 1 ms -> {n} steps = {p:.6e} s");
+    assert!((p - n * dt).abs() < 1e-18 && (p - 1e-3).abs() <= 0.5 * dt);
+    let (before, z) = (over.world.step_count(), over.stage_position());
+    // A new pressure difference is reached at the end of the period (a linear hold), not at
+    // its start as in advance.
+    over.advance_over(z + 0.1 * p, dp + 1000.0, 1e-3).unwrap();
+    assert_eq!(over.world.step_count() - before, n as u64);
+    assert_eq!(over.world.membranes()[0].pressure_difference(), dp + 1000.0);
+    assert!((over.stage_position() - (z + 0.1 * p)).abs() < 1e-12);
+    assert_eq!(over.period_near(1e-9), dt, "at least one step");
+}

@@ -137,12 +137,14 @@ impl Plant {
         }
     }
 
-    /// The control period the plant needs, s (the DEM rig's: a whole number of steps), given
-    /// the requested one.
+    /// The control period nearest `requested` (s) the plant can run: the DEM rig's is a whole
+    /// number of steps. The scene's own `control_period` (the process updates of `jamgrip`,
+    /// 0.2 ms) is not used here: each period is a lockstep exchange with the controllers, and
+    /// at 5 kHz those exchanges alone kept the DEM below real time.
     pub fn period(&self, requested: f64) -> f64 {
         match self {
             Plant::Analytic { .. } => requested,
-            Plant::Dem { rig, .. } => rig.period(),
+            Plant::Dem { rig, .. } => rig.period_near(requested),
         }
     }
 
@@ -167,7 +169,7 @@ impl Plant {
             }
             Plant::Dem { rig, .. } => {
                 let before = rig.world.step_count();
-                let load = rig.advance(z + v * period, dp)?;
+                let load = rig.advance_over(z + v * period, dp, period)?;
                 let d = rig.world.diagnostics();
                 if let Some(si) = &d.self_intersection {
                     return Err(format!("membrane self-intersection: {si:?}"));

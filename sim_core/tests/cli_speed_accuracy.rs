@@ -190,12 +190,35 @@ fn every_gripper_level_runs_and_reports_cost_and_error() {
     // full 0.2 (reference) and 0.1 (its recipe), medium 0.1 and 0.2, coarse 0.2 and 0.3,
     // analytic.
     assert_eq!(rows.len(), 7);
-    // Coarse: the same spheres as medium, 10 x the inertia in the process: the critical step
-    // grows by 10^0.5 (Rayleigh, springs) or 10^0.4 (Hertz contact time ~ m^(2/5)), whichever
-    // limit binds.
+    // The recipes are what they say: medium 2 x the radius and a level-2 bag; coarse 3 x the
+    // radius capped at the scene's limit (a fifth of the bag radius: 5.2 mm here, 6 mm in the
+    // paper's scene), a level-1 bag, 10 x the inertia in the process, 0.3 of the critical step.
+    let spec = GripperSpec::load(&scene).unwrap();
+    let medium = spec.at_fidelity(Fidelity::Medium);
+    assert_eq!(medium.particle_radius, 2.0 * spec.particle_radius);
+    assert_eq!(medium.membrane.level, 2);
+    let coarse = spec.at_fidelity(Fidelity::Coarse);
+    println!(
+        "coarse radius {} m (3 x {} m capped at bag / 5 = {} m)",
+        coarse.particle_radius,
+        spec.particle_radius,
+        spec.bag_radius / 5.0
+    );
+    assert!((coarse.particle_radius - 0.2 * spec.bag_radius).abs() < 1e-12);
+    let paper = GripperSpec::load(&repo().join("params/gripper_eps.yaml")).unwrap();
+    assert!((paper.at_fidelity(Fidelity::Coarse).particle_radius - 0.006).abs() < 1e-15);
+    assert_eq!(coarse.membrane.level, 1);
+    assert_eq!(coarse.process_mass_scale, 10.0);
+    assert_eq!(coarse.time_step_fraction, Some(0.3));
+    coarse.validate().unwrap();
+    // Coarse against medium at the same fraction: 10 x the inertia lengthens the critical step
+    // by 10^0.4 (Hertz contact time ~ m^(2/5)) to 10^0.5 (Rayleigh, springs), and the larger
+    // spheres and the coarser bag (heavier vertices on springs of the same stiffness: at most
+    // sqrt(162 / 42) with 42 vertices instead of 162) only lengthen it further.
     let ratio = step_of(&rows, "coarse", "0.2") / step_of(&rows, "medium", "0.2");
-    println!("process step coarse / medium at 0.2: {ratio:.5} (between 10^0.4 = 2.51189 and 10^0.5 = 3.16228)");
-    assert!(ratio > 10f64.powf(0.4) - 1e-6 && ratio < 10f64.sqrt() + 1e-6);
+    let most = 10f64.sqrt() * (162.0f64 / 42.0).sqrt();
+    println!("process step coarse / medium at 0.2: {ratio:.5} (in [10^0.4 = 2.51189, {most:.5}])");
+    assert!(ratio > 10f64.powf(0.4) - 1e-6 && ratio < most + 1e-6);
     // The headline is the immersion force: the analytic level has none.
     let analytic = rows.iter().find(|r| r.get("level") == "analytic").unwrap();
     assert_eq!(analytic.num("value"), 0.0);

@@ -1,15 +1,22 @@
 //! `gripper_sim`: the simulation and the suite's clock.
 //!
 //! It runs the scene and fidelity of its parameters ([`nodes::plant::Plant`]) one control period
-//! at a time and owns `/clock`. Each period, in lockstep with the controllers:
+//! (`control_period`, at every fidelity) at a time and owns `/clock`. Each period from t, in
+//! lockstep with the controllers (`/clock` = t is out already):
 //!
-//! 1. publish `/clock` = t;
-//! 2. wait (at most `lockstep_timeout` of wall time) for `stage/joint_states` and
+//! 1. wait (at most `lockstep_timeout` of wall time) for `stage/joint_states` and
 //!    `vacuum/pressure` stamped t from every controller that has spoken before (they answer each
 //!    clock tick with their state at that time);
-//! 3. advance the plant from t to t + period with that stage state and pressure;
+//! 2. publish `/clock` = t + period, so the controllers work out their state there while
+//! 3. the plant advances from t to t + period with the stage state and pressure of t;
 //! 4. publish `load_cell/wrench` stamped t + period; markers and diagnostics at their rates;
 //! 5. throttle to `max_real_time_factor` (0: as fast as it goes).
+//!
+//! Step 2 before 3 overlaps the controllers' answers with the plant's stepping: the exchange
+//! (DDS round trips to two nodes) costs about as much as a `coarse` DEM period, and in series
+//! the two kept the interactive level below real time. The inputs of a period are still those
+//! stamped at its start; the controllers only see the wrench of t + period after they have
+//! answered that tick (a sensor one period late, as on hardware).
 //!
 //! The result of a run therefore depends on sim time only, not on how fast the machine is.
 //! An overlap beyond the contact law's valid range is flagged, not stopped (as in `jamgrip`): the
@@ -63,9 +70,9 @@ fn specs() -> Vec<ParamSpec> {
         ParamSpec::integer("seed", 1, 0, i64::from(u32::MAX), "Seed of the packing; applied at sim/reset"),
         ParamSpec::double(
             "control_period",
-            1e-3,
-            Kind::positive_up_to(0.0, 0.01),
-            "Sim time between clock ticks (lockstep exchanges with the controllers), s",
+            0.0,
+            Kind::closed(0.0, 0.01),
+            "Sim time between clock ticks (lockstep exchanges with the controllers), s (0: by fidelity, 2 ms at coarse, whose DEM the 1 kHz exchanges' DDS load kept below real time, else 1 ms)",
         ),
         ParamSpec::double(
             "ambient_pressure",
@@ -85,7 +92,13 @@ fn specs() -> Vec<ParamSpec> {
             Kind::closed(0.0, 60.0),
             "Longest wall wait for a controller's answer to a clock tick before stepping on, s",
         ),
-        ParamSpec::integer("threads", 2, 1, 64, "Threads of the DEM force loop; applied at sim/reset"),
+        ParamSpec::integer(
+            "threads",
+            0,
+            0,
+            64,
+            "Threads of the DEM force loop (0: by fidelity, 1 at coarse, whose 145 spheres ran slower on 2, else 2); applied at sim/reset",
+        ),
     ]
 }
 
@@ -132,6 +145,16 @@ struct Sim {
     diagnostics_due: bool,
 }
 
+/// The control period at `control_period: 0`, s: 1 kHz, the rate of the suite's controllers.
+const DEFAULT_CONTROL_PERIOD: f64 = 1e-3;
+
+/// The control period of the interactive `coarse` level at `control_period: 0`, s. Each
+/// period's exchange is about ten DDS samples between five processes; at 1 kHz their load took
+/// the second core and the coarse plant ran at 0.8-1.2 x real time, at 500 Hz at 1.0-1.4 x
+/// (1 s windows, unthrottled, idle before and after a grip cycle). At 0.1 m/s the stage moves
+/// 0.2 mm in a period, which the plant follows at its measured velocity.
+const COARSE_CONTROL_PERIOD: f64 = 2e-3;
+
 fn main() {
     nodes::run_node(2, run())
 }
@@ -140,7 +163,12 @@ fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {
     let scene = v.string("scene");
     let spec = load_scene(&scene, v.i64("seed") as u64)?;
     let fidelity = nodes::plant::resolve_fidelity(&v.string("fidelity"), &spec)?;
-    let plant = Plant::build(&spec, fidelity, v.i64("threads") as usize)?;
+    let threads = match v.i64("threads") {
+        0 if fidelity == Fidelity::Coarse => 1,
+        0 => 2,
+        n => n as usize,
+    };
+    let plant = Plant::build(&spec, fidelity, threads)?;
     Ok((plant, fidelity, scene))
 }
 
@@ -300,11 +328,14 @@ async fn run() -> Result<(), NodeError> {
     let mut diag_mark = (Instant::now(), 0u64, 0u64, 0u64);
     let mut input_rx = input_rx;
     let mut reported_failure = false;
+    // The last `/clock` published, ns: t at the top of the loop, or t + period while a period
+    // is stepped.
+    let mut announced: Option<u64> = None;
     loop {
         let v = node.params.values();
-        let (paused, failed) = {
+        let (paused, failed, fidelity_now) = {
             let s = sim.lock().unwrap();
-            (s.paused || s.building, s.failure.clone())
+            (s.paused || s.building, s.failure.clone(), s.fidelity)
         };
         if last_diag.elapsed() >= Duration::from_secs(1) || (failed.is_some() && !reported_failure)
         {
@@ -318,7 +349,10 @@ async fn run() -> Result<(), NodeError> {
             continue;
         }
         reported_failure = false;
-        let _ = clock_pub.publish(Clock { clock: stamp(t_ns) });
+        if announced != Some(t_ns) {
+            // The first tick (every later one goes out with the period before it).
+            let _ = clock_pub.publish(Clock { clock: stamp(t_ns) });
+        }
 
         // Lockstep: inputs stamped t from every controller that has spoken.
         let timeout = Duration::from_secs_f64(v.f64("lockstep_timeout"));
@@ -348,12 +382,20 @@ async fn run() -> Result<(), NodeError> {
             0.0
         };
 
-        let requested = v.f64("control_period");
+        let requested = match v.f64("control_period") {
+            p if p > 0.0 => p,
+            _ if fidelity_now == Fidelity::Coarse => COARSE_CONTROL_PERIOD,
+            _ => DEFAULT_CONTROL_PERIOD,
+        };
         let (out, period_ns) = {
             let mut s = sim.lock().unwrap();
             let plant = s.plant.as_mut().expect("built");
             let period = plant.period(requested);
             let period_ns = ((period * 1e9).round() as u64).max(1);
+            let _ = clock_pub.publish(Clock {
+                clock: stamp(t_ns + period_ns),
+            });
+            announced = Some(t_ns + period_ns);
             let out = tokio::task::block_in_place(|| plant.advance(z, vz, dp, period));
             match out {
                 Ok(o) => {
@@ -374,7 +416,10 @@ async fn run() -> Result<(), NodeError> {
                 }
             }
         };
-        let Some(out) = out else { continue };
+        let Some(out) = out else {
+            t_ns += period_ns; // /clock is there already: it stops, it does not go back
+            continue;
+        };
         t_ns += period_ns;
         let _ = wrench_pub.publish(WrenchStamped {
             header: header(&stamp(t_ns), FRAME),

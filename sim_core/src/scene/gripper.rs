@@ -141,6 +141,9 @@ pub enum GripperError {
     Packing(#[from] PackingError),
 }
 
+/// Sphere radius x this at the `coarse` level (README, "Fidelity levels").
+pub const COARSE_RADIUS_SCALE: f64 = 3.0;
+
 /// Mass scaling of the `coarse` level's grip process (README, "Fidelity levels").
 pub const COARSE_PROCESS_MASS_SCALE: f64 = 10.0;
 
@@ -252,26 +255,31 @@ impl GripperSpec {
     /// - `medium`: spheres of twice the radius (8 x fewer; the critical step doubles) and a
     ///   level-2 membrane (320 triangles; the spring constant does not depend on the level);
     ///   9.3 % (EPS) and 9.7 % (glass) off `full` on the immersion force;
-    /// - `coarse`: `medium`, plus mass scaling x [`COARSE_PROCESS_MASS_SCALE`] in the grip
-    ///   process (immersion at 0.1 m/s and a pump lag of 20 ms are slow against the light EPS
-    ///   fill's dynamics: 12.2 % off; for the heavy glass fill they are not: 212 %) and
+    /// - `coarse`: spheres of [`COARSE_RADIUS_SCALE`] times the radius (27 x fewer) and a
+    ///   level-1 membrane (80 triangles), mass scaling x [`COARSE_PROCESS_MASS_SCALE`] in the
+    ///   grip process (immersion at 0.1 m/s and a pump lag of 20 ms are slow against the light
+    ///   EPS fill's dynamics; for the heavy glass fill they are not) and
     ///   [`COARSE_STEP_FRACTION`] of the critical step (the largest before the overlaps jump;
-    ///   every level diverges at 0.8);
+    ///   every level diverges at 0.8). The interactive level: the paper's EPS scene runs its
+    ///   grip process faster than real time on 2 cores;
     /// - `full`: the scene as written.
+    ///
+    /// [`GripperSpec::with_recipe`] caps the scaled radius at the scene's own limit (a fifth of
+    /// the bag radius), so every recipe applies to every valid scene.
     pub fn recipe(fidelity: Fidelity) -> Option<Recipe> {
-        let medium = Recipe {
-            particle_radius_scale: 2.0,
-            membrane_level: Some(2),
-            ..Recipe::FULL
-        };
         match fidelity {
             Fidelity::Analytic => None,
             Fidelity::Coarse => Some(Recipe {
+                particle_radius_scale: COARSE_RADIUS_SCALE,
+                membrane_level: Some(1),
                 process_mass_scale: COARSE_PROCESS_MASS_SCALE,
                 time_step_fraction: Some(COARSE_STEP_FRACTION),
-                ..medium
             }),
-            Fidelity::Medium => Some(medium),
+            Fidelity::Medium => Some(Recipe {
+                particle_radius_scale: 2.0,
+                membrane_level: Some(2),
+                ..Recipe::FULL
+            }),
             Fidelity::Full => Some(Recipe::FULL),
         }
     }
@@ -286,11 +294,16 @@ impl GripperSpec {
     }
 
     /// The spec with `recipe`'s savings applied (a time-step fraction of the recipe replaces
-    /// the spec's step; the skin grows with the spheres).
+    /// the spec's step; the skin grows with the spheres). The scaled radius is capped at a
+    /// fifth of the bag radius, the largest [`GripperSpec::validate`] accepts.
     pub fn with_recipe(&self, recipe: &Recipe) -> GripperSpec {
         let mut s = self.clone();
-        s.particle_radius *= recipe.particle_radius_scale;
-        s.neighbor_skin *= recipe.particle_radius_scale;
+        let largest = 0.2 * self.bag_radius * (1.0 - 1e-12);
+        let r = (self.particle_radius * recipe.particle_radius_scale)
+            .min(largest)
+            .max(self.particle_radius);
+        s.neighbor_skin *= r / self.particle_radius;
+        s.particle_radius = r;
         if let Some(level) = recipe.membrane_level {
             s.membrane.level = s.membrane.level.min(level);
         }
@@ -674,6 +687,21 @@ impl GripperRig {
         self.steps_per_period as f64 * self.world.time_step()
     }
 
+    /// The control period nearest `requested` (s) that is a whole number of DEM steps (at
+    /// least one), s: what [`GripperRig::advance_over`] runs.
+    pub fn period_near(&self, requested: f64) -> f64 {
+        self.steps_near(requested) as f64 * self.world.time_step()
+    }
+
+    fn steps_near(&self, requested: f64) -> u64 {
+        let n = (requested / self.world.time_step()).round();
+        if n.is_finite() && n >= 1.0 {
+            n as u64
+        } else {
+            1
+        }
+    }
+
     /// The stage position: the object's top above the settled bag's lowest point, m.
     pub fn stage_position(&self) -> f64 {
         self.world.objects()[0].center.z + self.object_radius - self.lowest
@@ -693,29 +721,65 @@ impl GripperRig {
     /// pressure difference `dp` (Pa); returns the mean load. A failure of the DEM step is
     /// returned as its message (and every later call fails the same way).
     pub fn advance(&mut self, stage_target: f64, dp: f64) -> Result<RigLoad, String> {
+        self.advance_steps(stage_target, dp, self.steps_per_period, false)
+    }
+
+    /// [`GripperRig::advance`] over a period of the caller's ([`GripperRig::period_near`]
+    /// `period`) instead of the scene's `control_period`: a node exchanging state with its
+    /// controllers at its own rate. The pressure difference goes linearly from the last
+    /// period's to `dp` over the period (a first-order hold; the scene's own 0.2 ms period
+    /// steps it), so a longer period does not hit the membrane with pressure steps: at the
+    /// `coarse` level's 2 ms and a 20 ms pump lag the steps were 8.6 kPa, and one first cycle
+    /// in 10 through the nodes ended in a detected membrane self-intersection.
+    pub fn advance_over(
+        &mut self,
+        stage_target: f64,
+        dp: f64,
+        period: f64,
+    ) -> Result<RigLoad, String> {
+        self.advance_steps(stage_target, dp, self.steps_near(period), true)
+    }
+
+    fn advance_steps(
+        &mut self,
+        stage_target: f64,
+        dp: f64,
+        steps: u64,
+        ramp: bool,
+    ) -> Result<RigLoad, String> {
         if !stage_target.is_finite() || !dp.is_finite() {
             return Err(format!(
                 "non-finite input: stage target {stage_target} m, pressure difference {dp} Pa"
             ));
         }
-        let period = self.period();
+        let period = steps as f64 * self.world.time_step();
         let v = (stage_target - self.stage_position()) / period;
-        self.world
-            .set_pressure_difference(0, dp)
-            .map_err(|e| e.to_string())?;
+        let from = if ramp {
+            self.world.membranes()[0].pressure_difference()
+        } else {
+            dp
+        };
         self.world
             .set_object_velocity(0, Vec3::new(0.0, 0.0, v))
             .map_err(|e| e.to_string())?;
         let mut sum = 0.0;
         let mut in_contact = false;
-        for _ in 0..self.steps_per_period {
+        for k in 1..=steps {
+            let dp_k = if k == steps {
+                dp
+            } else {
+                from + (dp - from) * (k as f64 / steps as f64)
+            };
+            self.world
+                .set_pressure_difference(0, dp_k)
+                .map_err(|e| e.to_string())?;
             self.world.step().map_err(|e| e.to_string())?;
             let load = self.world.object_loads()[0];
             sum -= load.force.z;
             in_contact |= load.contacts > 0;
         }
         Ok(RigLoad {
-            force_z: sum / self.steps_per_period as f64,
+            force_z: sum / steps as f64,
             in_contact,
         })
     }
