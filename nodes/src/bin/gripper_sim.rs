@@ -13,8 +13,9 @@
 //! 5. throttle to `max_real_time_factor` (0: as fast as it goes).
 //!
 //! Step 2 before 3 overlaps the controllers' answers with the plant's stepping: the exchange
-//! (DDS round trips to two nodes) costs about as much as a `coarse` DEM period, and in series
-//! the two kept the interactive level below real time. The inputs of a period are still those
+//! (DDS round trips to two nodes) costs about 0.5 ms, two thirds of a 1 ms `coarse` DEM period,
+//! and in series the two kept the interactive level below real time (measured at 1 ms: 0.71-0.84
+//! x in series, 0.89-1.17 x pipelined). The inputs of a period are still those
 //! stamped at its start; the controllers only see the wrench of t + period after they have
 //! answered that tick (a sensor one period late, as on hardware).
 //!

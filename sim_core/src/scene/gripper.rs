@@ -727,10 +727,11 @@ impl GripperRig {
     /// [`GripperRig::advance`] over a period of the caller's ([`GripperRig::period_near`]
     /// `period`) instead of the scene's `control_period`: a node exchanging state with its
     /// controllers at its own rate. The pressure difference goes linearly from the last
-    /// period's to `dp` over the period (a first-order hold; the scene's own 0.2 ms period
-    /// steps it), so a longer period does not hit the membrane with pressure steps: at the
-    /// `coarse` level's 2 ms and a 20 ms pump lag the steps were 8.6 kPa, and one first cycle
-    /// in 10 through the nodes ended in a detected membrane self-intersection.
+    /// period's value to `dp` over the period (a linear hold, one period late; the scene's own
+    /// 0.2 ms period steps it), so a longer period does not hit the membrane with pressure
+    /// steps: at the `coarse` level's 2 ms and a 20 ms pump lag the steps were up to 8.6 kPa,
+    /// and 2 first cycles in 15 through the nodes ended in a detected membrane
+    /// self-intersection (0 in 14 with the hold).
     pub fn advance_over(
         &mut self,
         stage_target: f64,
