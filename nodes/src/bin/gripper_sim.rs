@@ -329,9 +329,9 @@ async fn run() -> Result<(), NodeError> {
     let mut diag_mark = (Instant::now(), 0u64, 0u64, 0u64);
     let mut input_rx = input_rx;
     let mut reported_failure = false;
-    // The last `/clock` published, ns: t at the top of the loop, or t + period while a period
-    // is stepped.
-    let mut announced: Option<u64> = None;
+    // Whether `/clock` = t is out at the top of the loop: every tick but the first goes out
+    // with the period before it.
+    let mut ticked = false;
     loop {
         let v = node.params.values();
         let (paused, failed, fidelity_now) = {
@@ -350,8 +350,7 @@ async fn run() -> Result<(), NodeError> {
             continue;
         }
         reported_failure = false;
-        if announced != Some(t_ns) {
-            // The first tick (every later one goes out with the period before it).
+        if !ticked {
             let _ = clock_pub.publish(Clock { clock: stamp(t_ns) });
         }
 
@@ -396,7 +395,7 @@ async fn run() -> Result<(), NodeError> {
             let _ = clock_pub.publish(Clock {
                 clock: stamp(t_ns + period_ns),
             });
-            announced = Some(t_ns + period_ns);
+            ticked = true;
             let out = tokio::task::block_in_place(|| plant.advance(z, vz, dp, period));
             match out {
                 Ok(o) => {
