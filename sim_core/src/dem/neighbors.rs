@@ -9,6 +9,7 @@
 
 use std::ops::Range;
 
+use super::parallel::Team;
 use super::Vec3;
 
 /// Half neighbour list with per-pair contact history.
@@ -55,17 +56,32 @@ impl NeighborList {
     /// `old_index`, when the spheres were just renumbered (see [`NeighborList::spatial_order`]),
     /// gives the previous index of each sphere, so histories follow their pairs.
     pub fn rebuild(&mut self, position: &[Vec3], radius: &[f64], old_index: Option<&[u32]>) {
-        self.rebuild_in_parts(position, radius, old_index, 1);
+        self.rebuild_on(position, radius, old_index, &Team::solo());
     }
 
-    /// [`NeighborList::rebuild`] with the rows built in `parts` contiguous parts in parallel
-    /// (rayon). The list is the same for every `parts`: rows are concatenated in order.
+    /// [`NeighborList::rebuild`] with the rows built in `parts` contiguous parts on as many
+    /// threads. The list is the same for every `parts`: rows are concatenated in order.
+    /// (Spawns the threads for this one call; the world keeps a team and calls `rebuild_on`.)
     pub fn rebuild_in_parts(
         &mut self,
         position: &[Vec3],
         radius: &[f64],
         old_index: Option<&[u32]>,
         parts: usize,
+    ) -> std::io::Result<()> {
+        let team = Team::new(parts)?;
+        self.rebuild_on(position, radius, old_index, &team);
+        Ok(())
+    }
+
+    /// [`NeighborList::rebuild`] with the rows built in one contiguous part per thread of
+    /// `team`, concatenated in order.
+    pub(crate) fn rebuild_on(
+        &mut self,
+        position: &[Vec3],
+        radius: &[f64],
+        old_index: Option<&[u32]>,
+        team: &Team,
     ) {
         let n = position.len();
         std::mem::swap(&mut self.start, &mut self.old_start);
@@ -91,11 +107,11 @@ impl NeighborList {
             old_index,
             had_old: self.old_start.len() == n + 1,
         };
-        let parts = parts.clamp(1, n);
+        let parts = team.size().clamp(1, n);
         let bounds: Vec<Range<usize>> = (0..parts)
             .map(|k| k * n / parts..(k + 1) * n / parts)
             .collect();
-        let built = super::parallel::in_chunks(bounds, &|rows: Range<usize>| builder.rows(rows));
+        let built = team.map(bounds, &|rows: Range<usize>| builder.rows(rows));
         for rows in built {
             let base = self.partner.len() as u32;
             self.start.extend(rows.end.iter().map(|&e| base + e));
@@ -431,7 +447,9 @@ mod tests {
         let mut parallel = serial.clone();
         let moved: Vec<Vec3> = pos.iter().map(|p| p + Vec3::new(1e-4, 0.0, 0.0)).collect();
         serial.rebuild(&moved, &radius, None);
-        parallel.rebuild_in_parts(&moved, &radius, None, 3);
+        parallel
+            .rebuild_in_parts(&moved, &radius, None, 3)
+            .expect("spawn");
         assert_eq!(serial.start, parallel.start);
         assert_eq!(serial.partner, parallel.partner);
         assert_eq!(serial.history, parallel.history);

@@ -10,7 +10,7 @@ use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry}
 use super::kinematic::{KinematicSphere, SphereLoad};
 use super::material::{ContactTable, MaterialId};
 use super::neighbors::NeighborList;
-use super::parallel::{in_chunks, split_front};
+use super::parallel::{split_front, Team};
 use super::particles::Particles;
 use super::timestep::{hertz_contact_time, time_step_limits, SphereClass, TimeStepLimits};
 use super::walls::PlaneWall;
@@ -156,7 +156,8 @@ pub struct DemWorld {
     /// True when the velocities are at the full step (after [`DemWorld::run`] returns);
     /// inside a run they lag half a step (leapfrog form of velocity Verlet).
     synchronized: bool,
-    pool: Option<rayon::ThreadPool>,
+    /// The worker threads of the fork-joins (only the caller at one thread).
+    team: Team,
     diagnostics: Diagnostics,
     failed: Option<SimError>,
     /// Total energy at build, J (the divergence detector's reference).
@@ -268,19 +269,10 @@ impl DemWorld {
                 membrane: limits.membrane,
             });
         }
-        let pool = if settings.threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(settings.threads)
-                    .build()
-                    .map_err(|e| ConfigError::ThreadPool {
-                        threads: settings.threads,
-                        message: e.to_string(),
-                    })?,
-            )
-        } else {
-            None
-        };
+        let team = Team::new(settings.threads).map_err(|e| ConfigError::ThreadPool {
+            threads: settings.threads,
+            message: e.to_string(),
+        })?;
         let n = particles.len();
         let mut world = DemWorld {
             wall_history: vec![Vec3::zeros(); n * walls.len()],
@@ -296,7 +288,7 @@ impl DemWorld {
             limits,
             step: 0,
             time: 0.0,
-            pool,
+            team,
             diagnostics: Diagnostics::default(),
             failed: None,
             initial_energy: 0.0,
@@ -330,12 +322,7 @@ impl DemWorld {
         if let Some(e) = &self.failed {
             return Err(SimError::AlreadyFailed(Box::new(e.clone())));
         }
-        let pool = self.pool.take();
-        let result = match &pool {
-            Some(p) => p.install(|| self.run_steps(steps)),
-            None => self.run_steps(steps),
-        };
-        self.pool = pool;
+        let result = self.run_steps(steps);
         if let Err(e) = &result {
             self.failed = Some(e.clone());
         }
@@ -452,20 +439,21 @@ impl DemWorld {
             };
             work.push((rows.clone(), state));
         }
-        in_chunks(work, &|(r, state): (Range<usize>, SphereState)| {
-            integrate_range(
-                state,
-                &f[r.clone()],
-                &t[r.clone()],
-                &inv_m[r.clone()],
-                &inv_i[r],
-                g,
-                kick,
-                drift,
-            )
-        })
-        .into_iter()
-        .fold((0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
+        self.team
+            .map(work, &|(r, state): (Range<usize>, SphereState)| {
+                integrate_range(
+                    state,
+                    &f[r.clone()],
+                    &t[r.clone()],
+                    &inv_m[r.clone()],
+                    &inv_i[r],
+                    g,
+                    kick,
+                    drift,
+                )
+            })
+            .into_iter()
+            .fold((0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
     }
 
     /// Rebuilds the neighbour list when needed and re-balances the thread chunks.
@@ -486,16 +474,12 @@ impl DemWorld {
             let order = self.neighbors.spatial_order(&p.position, &p.radius);
             self.renumber(&order);
             let p = &self.particles;
-            self.neighbors.rebuild_in_parts(
-                &p.position,
-                &p.radius,
-                Some(&order),
-                self.settings.threads,
-            );
+            self.neighbors
+                .rebuild_on(&p.position, &p.radius, Some(&order), &self.team);
         } else {
             let p = &self.particles;
             self.neighbors
-                .rebuild_in_parts(&p.position, &p.radius, None, self.settings.threads);
+                .rebuild_on(&p.position, &p.radius, None, &self.team);
         }
         let p = &self.particles;
         let skin = self.neighbors.skin;
@@ -576,7 +560,9 @@ impl DemWorld {
             let (rows, state) = work.pop().expect("one chunk");
             contact_kernel(&input, rows, state)
         } else {
-            let stats = in_chunks(work, &|(rows, state)| contact_kernel(&input, rows, state));
+            let stats = self
+                .team
+                .map(work, &|(rows, state)| contact_kernel(&input, rows, state));
             // Forces on spheres of later chunks, in chunk order: deterministic sums.
             for overflow in &self.overflow {
                 for &(j, f, t) in overflow {
