@@ -177,6 +177,37 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
     // The vacuum shrinks the soft fill.
     assert!(volume_at(Phase::Pull) < 0.95 * volume_at(Phase::Evacuation));
     assert!(r.holding_force.is_finite() && r.holding_force >= 0.0);
+    // The wrap angle is a DEM measurement: 0 before the object arrives, finite throughout.
+    let first = &r.signal[0];
+    assert_eq!(first.wrap_angle_deg, 0.0, "no vertex is near the object at the start");
+    assert!(r.signal.iter().all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
+}
+
+/// The wrap angle of a sphere by vertices: a cap of half-angle a gives a, a ring on the
+/// equator 90, and vertices more than 5 % of the radius off the surface do not count.
+#[test]
+fn the_wrap_angle_is_the_polar_angle_of_the_lowest_touching_vertex() {
+    use sim_core::dem::Vec3;
+    use sim_core::scene::gripper::wrap_angle_deg;
+    let (c, r) = (Vec3::new(0.01, -0.02, 0.03), 0.01);
+    let at = |polar_deg: f64, azimuth_deg: f64, distance: f64| {
+        let (p, a) = (polar_deg.to_radians(), azimuth_deg.to_radians());
+        c + Vec3::new(p.sin() * a.cos(), p.sin() * a.sin(), p.cos()) * distance
+    };
+    let cap: Vec<Vec3> = (0..12)
+        .flat_map(|k| [at(10.0, 30.0 * k as f64, r), at(33.0, 30.0 * k as f64, 1.01 * r)])
+        .collect();
+    let a = wrap_angle_deg(&cap, c, r);
+    println!("cap to 33 deg: {a:.6} deg");
+    assert!((a - 33.0).abs() < 1e-9);
+    // A ring at the equator, and one far below the object that is not touching it.
+    let mut wrapped = cap.clone();
+    wrapped.extend((0..12).map(|k| at(90.0, 30.0 * k as f64, 1.04 * r)));
+    wrapped.extend((0..12).map(|k| at(150.0, 30.0 * k as f64, 1.2 * r)));
+    let a = wrap_angle_deg(&wrapped, c, r);
+    println!("with an equator ring (and an untouching ring at 150 deg): {a:.6} deg");
+    assert!((a - 90.0).abs() < 1e-9);
+    assert_eq!(wrap_angle_deg(&[at(0.0, 0.0, 2.0 * r)], c, r), 0.0);
 }
 
 #[test]

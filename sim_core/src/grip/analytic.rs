@@ -165,6 +165,7 @@ pub fn run_analytic(
             pressure_difference: dp,
             phase: cycle.phase(),
             bag_volume: f64::NAN,
+            wrap_angle_deg: f64::NAN,
         });
         if cycle.phase() == Phase::Done {
             break;

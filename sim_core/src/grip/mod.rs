@@ -32,6 +32,11 @@ pub struct GripSample {
     /// Volume enclosed by the membrane, m^3 (NaN at the analytic fidelity): shows the gripper
     /// shrinking under the vacuum.
     pub bag_volume: f64,
+    /// How far the membrane wraps the object: the largest polar angle, from the object's top
+    /// (the pole facing the mount), of a membrane vertex within 5 % of the object radius of its
+    /// surface, degrees (90: down to the equator; 0 when nothing is that close; NaN at the
+    /// analytic fidelity).
+    pub wrap_angle_deg: f64,
 }
 
 /// What a grip cycle measured, at any fidelity.

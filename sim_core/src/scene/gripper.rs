@@ -569,6 +569,7 @@ impl GripperSpec {
                 pressure_difference: dp,
                 phase: cycle.phase(),
                 bag_volume: rig.world.membranes()[0].volume(),
+                wrap_angle_deg: rig.wrap_angle_deg(),
             });
             if cycle.phase() == Phase::Done {
                 break;
@@ -659,6 +660,23 @@ impl GripperSpec {
     }
 }
 
+/// How far a membrane wraps a sphere of `radius` (m) at `center`: the largest polar angle, from
+/// the sphere's top (+z), of a vertex within 5 % of the radius of its surface, degrees (90 is
+/// the equator, 180 the bottom); 0 when no vertex is that close. A membrane that only touches
+/// a cap of half-angle `a` gives about `a`.
+pub fn wrap_angle_deg(vertices: &[Vec3], center: Vec3, radius: f64) -> f64 {
+    let reach = WRAP_REACH * radius;
+    vertices
+        .iter()
+        .map(|x| x - center)
+        .filter(|d| d.norm() < reach)
+        .map(|d| (d.z / d.norm()).clamp(-1.0, 1.0).acos().to_degrees())
+        .fold(0.0, f64::max)
+}
+
+/// Vertices closer than this times the object radius to its centre count as wrapping it.
+const WRAP_REACH: f64 = 1.05;
+
 /// The DEM gripper ready to grip ([`GripperSpec::rig`]), driven from outside one control period
 /// at a time: by [`GripperSpec::run`]'s grip process, or by the `gripper_sim` node following the
 /// stage and the pump.
@@ -715,6 +733,15 @@ impl GripperRig {
     /// The object centre for stage position `stage_position`, m.
     pub fn object_center_z(&self, stage_position: f64) -> f64 {
         self.lowest + stage_position - self.object_radius
+    }
+
+    /// How far the membrane wraps the object now ([`crate::grip::GripSample::wrap_angle_deg`],
+    /// [`wrap_angle_deg`]); 0 without an object.
+    pub fn wrap_angle_deg(&self) -> f64 {
+        match self.world.objects().first() {
+            Some(o) => wrap_angle_deg(self.world.membranes()[0].positions(), o.center, o.radius),
+            None => 0.0,
+        }
     }
 
     /// One control period: the object moves at constant speed to `stage_target` (m) under the

@@ -238,18 +238,19 @@ pub fn grip(
     print_result(&r, wall);
     if let Some(path) = signal {
         let mut csv = String::from(
-            "time_s,force_z_n,stage_position_m,pressure_difference_pa,phase,bag_volume_m3\n",
+            "time_s,force_z_n,stage_position_m,pressure_difference_pa,phase,bag_volume_m3,wrap_angle_deg\n",
         );
         for s in &r.signal {
             writeln!(
                 csv,
-                "{:.6},{:.6},{:.7},{:.2},{},{:.6e}",
+                "{:.6},{:.6},{:.7},{:.2},{},{:.6e},{:.2}",
                 s.time,
                 s.force_z,
                 s.stage_position,
                 s.pressure_difference,
                 s.phase.name(),
-                s.bag_volume
+                s.bag_volume,
+                s.wrap_angle_deg
             )?;
         }
         std::fs::write(path, csv)?;
