@@ -175,6 +175,13 @@ impl Drop for Wait<'_> {
                     std::hint::spin_loop();
                 }
             }
+            if std::thread::panicking() {
+                // The caller's own task panicked and that panic goes on; a helper's panic of the
+                // same job is dropped here, so it cannot surface in a later job.
+                if let Ok(mut p) = h.mailbox.panic.lock() {
+                    p.take();
+                }
+            }
         }
     }
 }
@@ -289,5 +296,16 @@ mod tests {
         let message = caught.expect_err("the helper's panic is re-raised");
         assert_eq!(message.downcast_ref::<&str>(), Some(&"task 1 failed"));
         assert_eq!(team.map(vec![1, 2], &|x: i32| x * 2), vec![2, 4]);
+        // Both tasks panic: the caller's panic is the one raised, and the helper's does not
+        // reappear in the next job.
+        let caught = catch_unwind(AssertUnwindSafe(|| {
+            team.for_each(2, &|k| panic!("task {k} failed"))
+        }));
+        let message = caught.expect_err("the caller's panic");
+        assert_eq!(
+            message.downcast_ref::<String>().map(String::as_str),
+            Some("task 0 failed")
+        );
+        team.for_each(2, &|_| {});
     }
 }
