@@ -179,8 +179,14 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
     assert!(r.holding_force.is_finite() && r.holding_force >= 0.0);
     // The wrap angle is a DEM measurement: 0 before the object arrives, finite throughout.
     let first = &r.signal[0];
-    assert_eq!(first.wrap_angle_deg, 0.0, "no vertex is near the object at the start");
-    assert!(r.signal.iter().all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
+    assert_eq!(
+        first.wrap_angle_deg, 0.0,
+        "no vertex is near the object at the start"
+    );
+    assert!(r
+        .signal
+        .iter()
+        .all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
 }
 
 /// The wrap angle of a sphere by vertices: a cap of half-angle a gives a, a ring on the
@@ -195,7 +201,12 @@ fn the_wrap_angle_is_the_polar_angle_of_the_lowest_touching_vertex() {
         c + Vec3::new(p.sin() * a.cos(), p.sin() * a.sin(), p.cos()) * distance
     };
     let cap: Vec<Vec3> = (0..12)
-        .flat_map(|k| [at(10.0, 30.0 * k as f64, r), at(33.0, 30.0 * k as f64, 1.01 * r)])
+        .flat_map(|k| {
+            [
+                at(10.0, 30.0 * k as f64, r),
+                at(33.0, 30.0 * k as f64, 1.01 * r),
+            ]
+        })
         .collect();
     let a = wrap_angle_deg(&cap, c, r);
     println!("cap to 33 deg: {a:.6} deg");
