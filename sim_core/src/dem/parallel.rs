@@ -11,7 +11,8 @@
 //! the integrator and the force kernel touch the same spheres from the same core.
 
 use std::any::Any;
-use std::cell::UnsafeCell;
+use std::cell::{Cell, UnsafeCell};
+use std::marker::PhantomData;
 use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
@@ -49,8 +50,12 @@ struct Helper {
 }
 
 /// A fixed team of `size` threads: the caller plus `size - 1` helpers.
+///
+/// Not `Sync`: jobs are posted from one thread at a time, and a task cannot capture the team
+/// (a task must be `Sync`), so a post never meets a helper that is still busy.
 pub(crate) struct Team {
     helpers: Vec<Helper>,
+    _one_poster: PhantomData<Cell<()>>,
 }
 
 impl Team {
@@ -75,13 +80,17 @@ impl Team {
                 thread: Some(thread),
             });
         }
-        Ok(Team { helpers })
+        Ok(Team {
+            helpers,
+            _one_poster: PhantomData,
+        })
     }
 
     /// The caller alone (no helper threads).
     pub(crate) fn solo() -> Team {
         Team {
             helpers: Vec::new(),
+            _one_poster: PhantomData,
         }
     }
 
