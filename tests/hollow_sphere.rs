@@ -101,3 +101,50 @@ fn invalid_scene_values_name_the_field() {
         assert!(spec.analytic_pressure().is_err());
     }
 }
+
+/// With an initial gap between the inner membrane and the rigid sphere, a stiff granulate
+/// shrinks too little under the vacuum to press on the sphere, while a softer one closes most of
+/// the gap: the pressure falls much more steeply with E than without the gap (Fig. 9's shape;
+/// without a gap it hardly depends on E, as the continuum p_c, which does not depend on E at all).
+#[test]
+fn an_initial_gap_steepens_the_fall_of_the_pressure_with_stiffness() {
+    let sweep = |gap: f64| {
+        let mut spec = small_spec();
+        spec.inner_gap = gap;
+        let packing = spec.pack().expect("packing");
+        [SOFT, STIFF].map(|e| {
+            let r = spec.run(e, &packing, 1, &mut |_| {}).expect("run");
+            println!(
+                "gap {:.2} mm, E {e:.0e} Pa: p = {:.1} Pa, at rest {}, peak overlap/r {:.4}, valid {}",
+                gap * 1e3,
+                r.pressure,
+                r.at_rest,
+                r.peak_overlap_ratio,
+                r.valid()
+            );
+            assert!(r.at_rest && r.valid(), "gap {gap} m, E = {e:e}: the run is flagged");
+            r.pressure
+        })
+    };
+    let [soft, stiff] = sweep(0.0);
+    let [soft_gap, stiff_gap] = sweep(GAP);
+    let (ratio, ratio_gap) = (stiff / soft, stiff_gap / soft_gap);
+    println!(
+        "p(1e10) / p(1e8): {ratio:.3} without the gap, {ratio_gap:.3} with it (must be below half); \
+         p(1e10) with / without the gap: {:.3} (must be below 0.1)",
+        stiff_gap / stiff
+    );
+    assert!(
+        stiff_gap < 0.1 * stiff,
+        "the stiff granulate still presses: {stiff_gap} Pa"
+    );
+    assert!(
+        ratio_gap < 0.5 * ratio,
+        "the gap did not steepen p(E): {ratio_gap} against {ratio}"
+    );
+}
+
+/// Gap (m) and the two moduli (Pa) of the test above, all in the overlap detector's valid range.
+const GAP: f64 = 6e-4;
+const SOFT: f64 = 1e8;
+const STIFF: f64 = 1e10;

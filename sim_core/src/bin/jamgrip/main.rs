@@ -112,6 +112,29 @@ enum Command {
         #[arg(long)]
         fidelity: Option<sim_core::grip::Fidelity>,
     },
+    /// The hollow-sphere sweep over E (paper Fig. 9) for several initial gaps between the inner
+    /// membrane and the rigid sphere: data.csv, summary.csv (slopes, vanishing ratio per gap) and
+    /// a log-log plot.png in --out.
+    HollowSphereGaps {
+        /// Scene parameter file (a `hollow_sphere` block).
+        #[arg(long, default_value = "params/hollow_sphere.yaml")]
+        scene: std::path::PathBuf,
+        /// Initial gaps, m, comma separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [0.0, 2e-4, 4e-4, 6e-4, 8e-4])]
+        gaps: Vec<f64>,
+        /// Points of each sweep (log spaced from 1e6 to 1e10 Pa, at least 9).
+        #[arg(long, default_value_t = 9)]
+        points: usize,
+        /// Worker threads.
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+        /// Output directory.
+        #[arg(long, default_value = "results/hollow-sphere-gaps")]
+        out: std::path::PathBuf,
+        /// Fidelity: coarse, medium or full (default: the scene's default_fidelity).
+        #[arg(long)]
+        fidelity: Option<sim_core::grip::Fidelity>,
+    },
     /// The sign map of the counterpressure (paper Fig. 6): p_c / p_vac over r_out / r_in and
     /// nu, with the sign lines r_out / r_in = 2^(1/3) (printed Eq. 3) and nu = 1/2 (CSV and PNG).
     CounterpressureMap {
@@ -243,6 +266,7 @@ enum Command {
     },
 }
 
+mod gap_study;
 mod grip_studies;
 mod speed_accuracy;
 mod stability_map;
@@ -281,6 +305,14 @@ fn main() -> ExitCode {
         } => studies::hollow_sphere(
             &scene, youngs, sweep, points, threads, &out, inner_gap, fidelity,
         ),
+        Command::HollowSphereGaps {
+            scene,
+            gaps,
+            points,
+            threads,
+            out,
+            fidelity,
+        } => gap_study::hollow_sphere_gaps(&scene, &gaps, points, threads, &out, fidelity),
         Command::Grip {
             scene,
             fidelity,

@@ -200,6 +200,57 @@ pub fn fit_hyperbola(points: &[(f64, f64)]) -> Option<(f64, f64)> {
     Some((a, my - a * mx))
 }
 
+/// The two numbers the paper's Fig. 9 is read by: the log-log slope of p(E) between the runs
+/// nearest 1e7 and 1e8 Pa (the paper: about -1), and the mean pressure of the runs at E >= 1e9 Pa
+/// over the pressure of the run nearest 1e7 Pa (the paper: it vanishes).
+pub(crate) struct SweepSummary {
+    /// d ln p / d ln E between `e_lo` and `e_hi`.
+    pub slope: f64,
+    /// Modulus of the run nearest 1e7 Pa.
+    pub e_lo: f64,
+    /// Modulus of the run nearest 1e8 Pa.
+    pub e_hi: f64,
+    /// Mean p over E >= 1e9 Pa divided by p at `e_lo` (NaN without runs at E >= 1e9).
+    pub stiff_ratio: f64,
+}
+
+impl SweepSummary {
+    pub(crate) fn of(results: &[&HollowSphereResult]) -> Option<Self> {
+        let near = |target: f64| {
+            results.iter().copied().min_by(|x, y| {
+                let dx = (x.youngs_modulus / target).ln().abs();
+                let dy = (y.youngs_modulus / target).ln().abs();
+                dx.total_cmp(&dy)
+            })
+        };
+        let (lo, hi) = (near(1e7)?, near(1e8)?);
+        let slope = (hi.pressure / lo.pressure).ln() / (hi.youngs_modulus / lo.youngs_modulus).ln();
+        let stiff: Vec<f64> = results
+            .iter()
+            .filter(|r| r.youngs_modulus >= 1e9 * (1.0 - 1e-9))
+            .map(|r| r.pressure)
+            .collect();
+        let stiff_ratio = if stiff.is_empty() {
+            f64::NAN
+        } else {
+            stiff.iter().sum::<f64>() / stiff.len() as f64 / lo.pressure
+        };
+        Some(Self {
+            slope,
+            e_lo: lo.youngs_modulus,
+            e_hi: hi.youngs_modulus,
+            stiff_ratio,
+        })
+    }
+}
+
+/// `points` log-spaced moduli from 1e6 to 1e10 Pa (the sweep of `jamgrip hollow-sphere`).
+pub(crate) fn sweep_moduli(points: usize) -> Vec<f64> {
+    (0..points)
+        .map(|k| 10f64.powf(6.0 + 4.0 * k as f64 / (points - 1) as f64))
+        .collect()
+}
+
 fn print_result(r: &HollowSphereResult, wall: f64) {
     println!("youngs_modulus_pa: {:e}", r.youngs_modulus);
     println!("pressure_pa: {:.6}", r.pressure);
@@ -268,9 +319,7 @@ pub fn hollow_sphere(
         return Err("--points must be at least 9 for the sweep".into());
     }
     let moduli: Vec<f64> = if sweep {
-        (0..points)
-            .map(|k| 10f64.powf(6.0 + 4.0 * k as f64 / (points - 1) as f64))
-            .collect()
+        sweep_moduli(points)
     } else {
         vec![youngs.unwrap_or(spec.grain.youngs_modulus)]
     };
@@ -362,33 +411,13 @@ pub fn hollow_sphere(
     if let Some((a, b)) = fit {
         println!("fit: p = {a:.6e} / E + {b:.6}");
     }
-    // Log-log slope between the runs nearest 1e7 and 1e8 Pa, and the vanishing ratio.
-    let near = |target: f64| {
-        results
-            .iter()
-            .min_by(|x, y| {
-                let dx = (x.0.youngs_modulus / target).ln().abs();
-                let dy = (y.0.youngs_modulus / target).ln().abs();
-                dx.total_cmp(&dy)
-            })
-            .map(|(r, _)| r)
-    };
-    if let (Some(lo), Some(hi)) = (near(1e7), near(1e8)) {
-        let slope = (hi.pressure / lo.pressure).ln() / (hi.youngs_modulus / lo.youngs_modulus).ln();
+    let only: Vec<&HollowSphereResult> = results.iter().map(|(r, _)| r).collect();
+    if let Some(s) = SweepSummary::of(&only) {
         println!(
-            "loglog_slope_1e7_1e8: {slope:.4} (E {:.3e} -> {:.3e} Pa)",
-            lo.youngs_modulus, hi.youngs_modulus
+            "loglog_slope_1e7_1e8: {:.4} (E {:.3e} -> {:.3e} Pa)",
+            s.slope, s.e_lo, s.e_hi
         );
-        let stiff: Vec<&HollowSphereResult> = results
-            .iter()
-            .map(|(r, _)| r)
-            .filter(|r| r.youngs_modulus >= 1e9 * (1.0 - 1e-9))
-            .collect();
-        let mean_stiff = stiff.iter().map(|r| r.pressure).sum::<f64>() / stiff.len().max(1) as f64;
-        println!(
-            "pressure_ratio_e_ge_1e9_to_1e7: {:.5}",
-            mean_stiff / lo.pressure
-        );
+        println!("pressure_ratio_e_ge_1e9_to_1e7: {:.5}", s.stiff_ratio);
     }
     println!("sweep_wall_time_s: {total:.1}");
 
@@ -447,7 +476,8 @@ pub fn hollow_sphere(
         )?
         .label("flagged: overlap beyond the valid range, or not at rest")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 15)?;
+    // Upper right: the points of a sweep fall with E there, or are far below the top.
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present()?;
     println!("csv: {}", out.join("data.csv").display());
     println!("plot: {}", png.display());
