@@ -86,3 +86,29 @@ fn rejects_bad_input_naming_the_field() {
         assert!(err.contains(field), "{err}");
     }
 }
+
+/// `jamgrip hollow-sphere-gaps` validates every gap (and the point count) before it packs or
+/// writes anything.
+#[test]
+fn the_gap_study_refuses_a_bad_gap_before_writing() {
+    let out = std::env::temp_dir().join(format!("jamgrip-gaps-{}", std::process::id()));
+    let out_arg = out.to_str().expect("utf-8 temp path");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/../params/hollow_sphere.yaml").to_string();
+    let cases: [(&[&str], &str); 3] = [
+        (&["--gaps", "0.0002,-0.001"], "hollow_sphere.inner_gap"),
+        (&["--gaps", "0.0002,NaN"], "hollow_sphere.inner_gap"),
+        (
+            &["--gaps", "0.0002", "--points", "5"],
+            "--points must be at least 9",
+        ),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["hollow-sphere-gaps", "--scene", &scene, "--out", out_arg];
+        args.extend_from_slice(extra);
+        let (ok, _, err) = jamgrip(&args);
+        println!("{extra:?}: {}", err.trim());
+        assert!(!ok, "{extra:?} was accepted");
+        assert!(err.contains(expected), "{extra:?}: {err}");
+        assert!(!out.exists(), "{extra:?}: {} was created", out.display());
+    }
+}
