@@ -17,7 +17,7 @@ use sim_core::fidelity::Fidelity;
 use sim_core::scene::hollow_sphere::HollowSphereResult;
 use sim_core::scene::HollowSphereSpec;
 
-use super::studies::{create_dir, draw_legend, register_font, sweep_moduli, SweepSummary};
+use super::studies::{create_dir, draw_legend, nearest, register_font, sweep_moduli, SweepSummary};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
@@ -179,14 +179,7 @@ pub fn hollow_sphere_gaps(
 
 /// d ln p / d ln E between the runs nearest `e0` and `e1` (NaN if either pressure is not positive).
 fn slope_between(runs: &[&HollowSphereResult], e0: f64, e1: f64) -> f64 {
-    let near = |target: f64| {
-        runs.iter().copied().min_by(|x, y| {
-            let dx = (x.youngs_modulus / target).ln().abs();
-            let dy = (y.youngs_modulus / target).ln().abs();
-            dx.total_cmp(&dy)
-        })
-    };
-    match (near(e0), near(e1)) {
+    match (nearest(runs, e0), nearest(runs, e1)) {
         (Some(a), Some(b))
             if a.pressure > 0.0 && b.pressure > 0.0 && a.youngs_modulus != b.youngs_modulus =>
         {

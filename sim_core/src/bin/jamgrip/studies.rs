@@ -216,14 +216,7 @@ pub(crate) struct SweepSummary {
 
 impl SweepSummary {
     pub(crate) fn of(results: &[&HollowSphereResult]) -> Option<Self> {
-        let near = |target: f64| {
-            results.iter().copied().min_by(|x, y| {
-                let dx = (x.youngs_modulus / target).ln().abs();
-                let dy = (y.youngs_modulus / target).ln().abs();
-                dx.total_cmp(&dy)
-            })
-        };
-        let (lo, hi) = (near(1e7)?, near(1e8)?);
+        let (lo, hi) = (nearest(results, 1e7)?, nearest(results, 1e8)?);
         let slope = (hi.pressure / lo.pressure).ln() / (hi.youngs_modulus / lo.youngs_modulus).ln();
         let stiff: Vec<f64> = results
             .iter()
@@ -242,6 +235,18 @@ impl SweepSummary {
             stiff_ratio,
         })
     }
+}
+
+/// The run whose modulus is nearest `target` (Pa) on a log scale.
+pub(crate) fn nearest<'a>(
+    runs: &[&'a HollowSphereResult],
+    target: f64,
+) -> Option<&'a HollowSphereResult> {
+    runs.iter().copied().min_by(|x, y| {
+        let dx = (x.youngs_modulus / target).ln().abs();
+        let dy = (y.youngs_modulus / target).ln().abs();
+        dx.total_cmp(&dy)
+    })
 }
 
 /// `points` log-spaced moduli from 1e6 to 1e10 Pa (the sweep of `jamgrip hollow-sphere`).
