@@ -40,8 +40,7 @@ cargo test --release --workspace --locked
 
 # The node suite against real rclpy (issue 6): the node binaries as processes on a random
 # ROS_DOMAIN_ID, driven from pytest + rclpy (tests/ros/test_*.py).
-# `cargo test --release --workspace` above has built every binary of the workspace in the
-# release profile already (this toolchain's `cargo test --release` uses the release profile, not
-# bench): this only checks they are fresh. A separate profile here rebuilt everything (6 min).
+# The binaries are built apart from the tests: they use the release profile's panic = "abort",
+# which test harnesses cannot, so the libraries are compiled a second time (5-6 min here).
 cargo build --release --locked -p nodes -p sim_core --bins
 "$VENV/bin/python" -m pytest -q -ra --durations=12 tests/ros
