@@ -4,13 +4,12 @@ measured for this whole test, its jamgrip reference included: 252 s beside it, 1
 
 import os
 import re
-import subprocess
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 
 from conftest import NODES, REPO, spin_for, wait_for_nodes
-from test_nodes import holding_force, jamgrip_grip, level, run_cycle
+from test_nodes import holding_force, jamgrip_grip, jamgrip_grip_value, level, run_cycle
 
 
 def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
@@ -98,9 +97,4 @@ NODE_SHARE = 0.7
 
 def bare_real_time_factor(scene):
     """Simulated seconds per wall second of `jamgrip grip --fidelity coarse --threads 1` on `scene`."""
-    out = subprocess.run(
-        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", "coarse",
-         "--threads", "1", "--scene", str(scene)],
-        capture_output=True, text=True, check=True,
-    ).stdout
-    return float(re.search(r"^real_time_factor: (\S+)", out, re.M).group(1))
+    return jamgrip_grip_value("real_time_factor", "coarse", scene, "--threads", "1")

@@ -140,14 +140,19 @@ def get_params(ros, node_fqn, names):
     return r.values
 
 
-def jamgrip_grip(fidelity, scene):
-    """sim_core's own grip (`jamgrip grip`), the reference of the node suite: holding force, N."""
+def jamgrip_grip_value(key, fidelity, scene_path, *extra):
+    """One `key: value` of sim_core's own grip (`jamgrip grip`) on the scene file `scene_path`."""
     out = subprocess.run(
         [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", fidelity,
-         "--scene", os.path.join(REPO, "params", f"{scene}.yaml")],
+         "--scene", str(scene_path), *extra],
         capture_output=True, text=True, check=True,
     ).stdout
-    return float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
+    return float(re.search(rf"^{key}: (\S+)", out, re.M).group(1))
+
+
+def jamgrip_grip(fidelity, scene):
+    """sim_core's own grip, the reference of the node suite: holding force, N."""
+    return jamgrip_grip_value("holding_force_n", fidelity, os.path.join(REPO, "params", f"{scene}.yaml"))
 
 
 def test_every_node_topic_and_service_of_the_contract_appears_with_its_type(ros, suite):
