@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The one test command of the project (README "Set up"): every Rust test in release mode
-# (physics tests integrate 1e5+ steps; [profile.test] is optimised too).
+# The one test command of the project (README "Set up"): every Rust test optimised (the `ci`
+# profile; physics tests integrate 1e5+ steps; plain `cargo test` uses [profile.test], also
+# optimised).
 #
 # It installs what it needs itself, so it runs the same on a fresh clone, in CI and by hand.
 set -euo pipefail
@@ -36,11 +37,14 @@ fi
 export JAMGRIP_ROS_PYTHON="$(cd "$VENV" && pwd)/bin/python"
 export ROS_DISTRO=jazzy
 
-cargo test --release --workspace --locked
+# One build of everything in the `ci` profile (Cargo.toml: opt-level 3 like release, but
+# unwinding and without fat LTO): the test harnesses and the node binaries the interop tests
+# start share every library, built once with the same features (release's panic = "abort" and a
+# separate `cargo build` of the binaries compiled the libraries twice: 13.4 min against 5 min).
+cargo build --profile ci --workspace --tests --bins --locked
+cargo test --profile ci --workspace --locked
 
 # The node suite against real rclpy (issue 6): the node binaries as processes on a random
 # ROS_DOMAIN_ID, driven from pytest + rclpy (tests/ros/test_*.py).
-# The binaries are built apart from the tests: they use the release profile's panic = "abort",
-# which test harnesses cannot, so the libraries are compiled a second time (5-6 min here).
-cargo build --release --locked -p nodes -p sim_core --bins
+export JAMGRIP_BIN_DIR="$(pwd)/target/ci"
 "$VENV/bin/python" -m pytest -q -ra --durations=12 tests/ros

@@ -20,6 +20,13 @@ pub fn stream() -> QosProfile {
     reliable(100)
 }
 
+/// The bag recorder's subscriptions to streams: reliable, depth 1000, so a second of a 1 kHz
+/// stream survives a stall of the writer thread (a chunk flush on a slow disk) in the reader's
+/// history. The bag's `offered_qos_profiles` still records the publishers' depth-100 profile.
+pub fn recording() -> QosProfile {
+    reliable(1000)
+}
+
 /// Commands (stage targets, trajectories): reliable, depth 10 (rclpy's default).
 pub fn command() -> QosProfile {
     reliable(10)

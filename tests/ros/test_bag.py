@@ -26,6 +26,11 @@ from std_msgs.msg import String
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
+# The comparison subscriber keeps every sample its DDS layer receives: with a depth of 100 a
+# 1 kHz stream loses samples whenever this Python process stalls for 0.1 s (a CI run on a
+# loaded 2-core host lost 200 consecutive wrenches that the recorder had).
+DEEP = QoSProfile(depth=10_000, durability=DurabilityPolicy.VOLATILE, reliability=ReliabilityPolicy.RELIABLE)
+
 STAMPED = {"/gripper/load_cell/wrench": WrenchStamped, "/gripper/stage/joint_states": JointState}
 
 
@@ -84,7 +89,7 @@ def test_a_recorded_grip_opens_with_both_readers_and_every_count_agrees(ros, tmp
     subs = [ros.create_subscription(String, "/gripper/grip/phase", lambda m: phases.append(m.data), LATCHED)]
     for topic, cls in STAMPED.items():
         subs.append(ros.create_subscription(
-            cls, topic, lambda m, t=topic: stamps[t].append((m.header.stamp.sec, m.header.stamp.nanosec)), 100))
+            cls, topic, lambda m, t=topic: stamps[t].append((m.header.stamp.sec, m.header.stamp.nanosec)), DEEP))
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
     # The recording is under test, not the physics: the continuum model (instant); the main job
     # itself runs the scene's default DEM level.

@@ -143,7 +143,7 @@ def get_params(ros, node_fqn, names):
 def jamgrip_grip_value(key, fidelity, scene_path, *extra):
     """One `key: value` of sim_core's own grip (`jamgrip grip`) on the scene file `scene_path`."""
     out = subprocess.run(
-        [os.path.join(REPO, "target", "release", "jamgrip"), "grip", "--fidelity", fidelity,
+        [os.path.join(BIN_DIR, "jamgrip"), "grip", "--fidelity", fidelity,
          "--scene", str(scene_path), *extra],
         capture_output=True, text=True, check=True,
     ).stdout

@@ -80,7 +80,7 @@ where
     let q = if latched {
         qos::latched()
     } else {
-        qos::stream()
+        qos::recording()
     };
     let sub = b.subscription::<T>(name, q)?;
     let bag = bag.clone();

@@ -235,7 +235,8 @@ async fn run() -> Result<i32, NodeError> {
 }
 
 /// `cargo run --bin bringup` builds bringup alone: on a fresh clone the nodes it starts are not
-/// there yet. Builds them (the `nodes` package, same profile) with the cargo that built bringup.
+/// there yet. Builds them (the `nodes` package, the profile bringup was built in) with the cargo
+/// that built bringup.
 fn ensure_built(bin_dir: &std::path::Path, names: &[&str]) -> Result<(), NodeError> {
     let missing: Vec<&str> = names
         .iter()
@@ -251,13 +252,22 @@ fn ensure_built(bin_dir: &std::path::Path, names: &[&str]) -> Result<(), NodeErr
         missing.join(", "),
         bin_dir.display()
     );
-    let release = bin_dir.ends_with("release");
+    // target/<dir>/bringup: the profile is the directory's name, except dev's `debug`.
+    let profile = match bin_dir.file_name().and_then(|n| n.to_str()) {
+        Some("debug") | None => "dev",
+        Some(dir) => dir,
+    };
     let mut cmd = std::process::Command::new(env!("CARGO"));
-    cmd.args(["build", "-p", "nodes", "--bins", "--manifest-path"])
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml"));
-    if release {
-        cmd.arg("--release");
-    }
+    cmd.args([
+        "build",
+        "-p",
+        "nodes",
+        "--bins",
+        "--profile",
+        profile,
+        "--manifest-path",
+    ])
+    .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml"));
     let status = cmd
         .status()
         .map_err(|e| NodeError::Args(format!("building the nodes: {e}")))?;
