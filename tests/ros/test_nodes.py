@@ -9,6 +9,7 @@ import time
 
 import pytest
 from conftest import (
+    BIN_DIR,
     NODES,
     get_client,
     REPO,
