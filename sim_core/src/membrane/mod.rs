@@ -390,8 +390,10 @@ impl Membrane {
     }
 
     /// With `true`, the pressure difference does not load triangles a kinematic object touches:
-    /// the contact is air-tight, so the object is sucked on (the paper's roughened object lets
-    /// the air in instead: `false`, the default, loads every triangle).
+    /// the contact is air-tight (the paper's roughened object lets the air in instead: `false`,
+    /// the default, loads every triangle). Only the membrane's side is modelled: the load the
+    /// triangles no longer carry is not put on the object, so an object's measured load lacks
+    /// the suction of Δp over the sealed patch.
     pub fn set_sealed_object_contacts(&mut self, sealed: bool) {
         self.seal_object_contacts = sealed;
         self.sealed = vec![false; self.triangles.len()];

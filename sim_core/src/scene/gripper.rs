@@ -88,8 +88,9 @@ pub struct GripperSpec {
     pub object: MaterialSpec,
     /// Object radius, m.
     pub object_radius: f64,
-    /// Air-tight object contact: no pressure load where the object touches the membrane
-    /// (suction). The paper roughens its object to exclude this: default `false`.
+    /// Air-tight object contact: no pressure load where the object touches the membrane. The
+    /// paper roughens its object to exclude this: default `false`. A diagnostic, not a suction
+    /// model: the object's load does not include Δp over the sealed patch.
     #[serde(default)]
     pub suction: bool,
     /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
