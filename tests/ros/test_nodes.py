@@ -638,12 +638,16 @@ def test_a_node_stopped_with_sigint_releases_its_peers_at_once(ros, start_suite)
 
     spin_for(ros, 3.0)
     before = rate()
+    # The clock's rate is this host's lockstep speed (442-1000 Hz measured); the wait must cover
+    # the 8192 samples a stale reader would leave unacknowledged at that rate, with a margin.
+    assert before > 300, f"{ns}/clock runs at {before:.0f} Hz: too slow to fill a stale window in time"
+    wait = max(12.0, 1.5 * 8192 / before)
     p, _ = estimator.procs["force_estimator"]
     p.send_signal(signal.SIGINT)
     assert p.wait(timeout=10) == 0
-    spin_for(ros, 12.0)  # past the 8192 samples a stale reader would leave unacknowledged
+    spin_for(ros, wait)
     after = rate()
     ros.destroy_subscription(sub)
-    print(f"{ns}/clock: {before:.0f} Hz before, {after:.0f} Hz 12 s after the force estimator stopped "
+    print(f"{ns}/clock: {before:.0f} Hz before, {after:.0f} Hz {wait:.0f} s after the force estimator stopped "
           f"(0 Hz if its readers were still matched)")
-    assert before > 500 and after > 0.8 * before
+    assert after > 0.8 * before
