@@ -26,9 +26,9 @@ from std_msgs.msg import String
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
-# The comparison subscriber keeps every sample its DDS layer receives: with a depth of 100 a
-# 1 kHz stream loses samples whenever this Python process stalls for 0.1 s (a CI run on a
-# loaded 2-core host lost 200 consecutive wrenches that the recorder had).
+# The comparison subscriber keeps a backlog of up to 10 s of a 1 kHz stream: with a depth of 100
+# it loses samples whenever this Python process stalls for 0.1 s (a CI run on a loaded 2-core
+# host lost 200 consecutive wrenches that the recorder had).
 DEEP = QoSProfile(depth=10_000, durability=DurabilityPolicy.VOLATILE, reliability=ReliabilityPolicy.RELIABLE)
 
 STAMPED = {"/gripper/load_cell/wrench": WrenchStamped, "/gripper/stage/joint_states": JointState}
