@@ -61,7 +61,13 @@ fn bad_process_parameters_are_refused_before_anything_runs() {
 #[test]
 fn bad_fidelity_fields_are_refused_with_the_field_and_range() {
     type Break = fn(&mut GripperSpec);
-    let cases: [(&str, &str, Break); 4] = [
+    let cases: [(&str, &str, Break); 6] = [
+        ("gripper.membrane_slack", "[0.8, 1.5]", |s| {
+            s.membrane_slack = Some(2.0)
+        }),
+        ("gripper.membrane_slack", "[0.8, 1.5]", |s| {
+            s.membrane_slack = Some(f64::NAN)
+        }),
         ("gripper.time_step_fraction", "(0, 1]", |s| {
             s.time_step_fraction = Some(0.0)
         }),
@@ -252,4 +258,58 @@ fn a_nodes_control_period_is_whole_steps_and_the_scenes_own_period_is_unchanged(
     assert_eq!(over.world.membranes()[0].pressure_difference(), dp + 1000.0);
     assert!((over.stage_position() - (z + 0.1 * p)).abs() < 1e-12);
     assert_eq!(over.period_near(1e-9), dt, "at least one step");
+}
+
+#[test]
+fn fluidized_grains_lose_their_friction_until_the_vacuum_and_regain_it() {
+    let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    spec.fluidized_friction = Some(0.0);
+    let packing = spec.pack().unwrap();
+    let mut rig = spec.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    let grain_friction =
+        |rig: &sim_core::scene::GripperRig| rig.world.contact_table().get(0, 0).friction;
+    let membrane_object =
+        |rig: &sim_core::scene::GripperRig| rig.world.contact_table().get(1, 2).friction;
+    println!(
+        "at the start: fluidized {}, grain-grain friction {}, membrane-object {}",
+        rig.is_fluidized(),
+        grain_friction(&rig),
+        membrane_object(&rig)
+    );
+    assert!(rig.is_fluidized());
+    assert_eq!(grain_friction(&rig), 0.0);
+    assert_eq!(rig.world.contact_table().get(0, 1).friction, 0.0);
+    // The object's contact keeps the paper's 1.16.
+    assert_eq!(membrane_object(&rig), 1.16);
+    let z = rig.stage_position();
+    rig.advance(z, -1000.0).unwrap();
+    assert!(rig.is_fluidized(), "overpressure keeps the fill fluidized");
+    rig.advance(z, 500.0).unwrap();
+    println!(
+        "under vacuum: fluidized {}, grain-grain friction {}",
+        rig.is_fluidized(),
+        grain_friction(&rig)
+    );
+    assert!(!rig.is_fluidized());
+    assert_eq!(grain_friction(&rig), 0.16);
+    assert_eq!(membrane_object(&rig), 1.16);
+    rig.advance(z, 0.0).unwrap();
+    assert!(rig.is_fluidized(), "venting fluidizes again");
+    // Without the option nothing switches.
+    let plain = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let mut rig = plain.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    assert!(!rig.is_fluidized());
+    let z = rig.stage_position();
+    rig.advance(z, -1000.0).unwrap();
+    assert_eq!(grain_friction(&rig), 0.16);
+    // A table of other materials is refused, and the world keeps its own.
+    let one = *rig.world.contact_table().material(0);
+    let wrong = sim_core::dem::ContactTable::new(vec![one], &[], Default::default());
+    let e = rig.world.set_contact_table(wrong).unwrap_err().to_string();
+    println!("refused: {e}");
+    assert!(
+        e.contains("contact_table") && e.contains("3 materials"),
+        "{e}"
+    );
+    assert_eq!(rig.world.contact_table().len(), 3);
 }

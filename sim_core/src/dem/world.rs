@@ -774,6 +774,54 @@ impl DemWorld {
         &self.boundaries.membranes
     }
 
+    /// Replaces the contact table (a table of the same materials with other constants, for
+    /// example the friction switched off while the granulate is fluidized). The time-step
+    /// limits are recomputed; a table whose critical step is below the current step is refused
+    /// and nothing changes. Contact histories are kept (a cap of zero friction empties them).
+    pub fn set_contact_table(&mut self, table: ContactTable) -> Result<(), ConfigError> {
+        crate::error::check_derived(
+            table.len() == self.table.len(),
+            "contact_table",
+            table.len() as f64,
+            || format!("{} materials, as the world's table", self.table.len()),
+        )?;
+        let limits = limits_for(
+            &self.particles,
+            &self.walls,
+            &self.boundaries.membranes,
+            &self.boundaries.objects,
+            &table,
+            self.settings.impact_velocity,
+        );
+        if self.dt > limits.critical() {
+            return Err(ConfigError::TimeStepAboveCritical {
+                field: "time_step".into(),
+                value: self.dt,
+                limit: limits.critical(),
+                rayleigh: limits.rayleigh,
+                hertz: limits.hertz_contact,
+                membrane: limits.membrane,
+            });
+        }
+        self.table = table;
+        self.limits = limits;
+        Ok(())
+    }
+
+    /// Makes membrane `k`'s current shape its springs' rest state, lengths × `slack`
+    /// ([`Membrane::relax_springs`]). The energy reference restarts from here.
+    pub fn relax_membrane_springs(&mut self, k: usize, slack: f64) -> Result<(), ConfigError> {
+        crate::error::check_index(
+            "membrane",
+            k,
+            self.boundaries.membranes.len(),
+            "[0, number of membranes)",
+        )?;
+        self.boundaries.membranes[k].relax_springs(slack)?;
+        self.initial_energy = self.total_energy();
+        Ok(())
+    }
+
     /// The kinematic spheres.
     pub fn objects(&self) -> &[KinematicSphere] {
         &self.boundaries.objects

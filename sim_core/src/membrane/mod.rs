@@ -439,6 +439,31 @@ impl Membrane {
             .sum()
     }
 
+    /// Mean engineering strain of the distance springs, (length − rest length) / rest length
+    /// averaged over the springs (> 0: the membrane is stretched).
+    pub fn mean_strain(&self) -> f64 {
+        self.springs
+            .iter()
+            .map(|s| {
+                let [a, b] = s.vertices;
+                (self.position[b as usize] - self.position[a as usize]).norm() / s.rest_length - 1.0
+            })
+            .sum::<f64>()
+            / self.springs.len().max(1) as f64
+    }
+
+    /// Makes the current shape the springs' rest state, lengths × `slack` (> 0): 1 leaves the
+    /// membrane stress-free as it is, above 1 slack (a bag larger than its fill), below 1
+    /// stretched. The bending rest angles are kept (the mesh as built).
+    pub fn relax_springs(&mut self, slack: f64) -> Result<(), ConfigError> {
+        check_positive("slack", slack)?;
+        for s in &mut self.springs {
+            let [a, b] = s.vertices;
+            s.rest_length = slack * (self.position[b as usize] - self.position[a as usize]).norm();
+        }
+        Ok(())
+    }
+
     /// Enclosed volume (divergence theorem over the triangles), m^3.
     pub fn volume(&self) -> f64 {
         self.triangles
@@ -622,6 +647,29 @@ mod tests {
         let rel = (m.total_mass() - sheet) / sheet;
         println!("mass {} kg vs sheet {sheet} kg ({rel:e})", m.total_mass());
         assert!(rel < 0.0 && rel > -0.01);
+    }
+
+    #[test]
+    fn relaxed_springs_make_the_current_shape_the_rest_state() {
+        let mut m = Membrane::new(&spec(), 0, "membrane").unwrap();
+        assert!(m.mean_strain().abs() < 1e-12);
+        m.stretch(&Vec3::zeros(), 1.05).unwrap();
+        println!("stretched by 5 %: mean strain {}", m.mean_strain());
+        assert!((m.mean_strain() - 0.05).abs() < 1e-12);
+        m.relax_springs(1.0).unwrap();
+        assert!(m.mean_strain().abs() < 1e-12);
+        m.add_internal_forces();
+        let spring_free = m.force.iter().map(|f| f.norm()).fold(0.0, f64::max);
+        println!("largest vertex force after relaxing: {spring_free:e} N");
+        assert!(
+            spring_free < 1e-9,
+            "only the bending of the larger sphere is left"
+        );
+        // A slack bag: its springs are 10 % longer than the shape, so it is compressed.
+        m.relax_springs(1.1).unwrap();
+        assert!((m.mean_strain() - (1.0 / 1.1 - 1.0)).abs() < 1e-12);
+        let e = m.relax_springs(-1.0).unwrap_err().to_string();
+        assert!(e.contains("slack"), "{e}");
     }
 
     #[test]

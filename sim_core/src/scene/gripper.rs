@@ -93,6 +93,24 @@ pub struct GripperSpec {
     /// model: the object's load does not include Δp over the sealed patch.
     #[serde(default)]
     pub suction: bool,
+    /// The membrane's rest state once the fill has settled: `null` keeps the springs' rest
+    /// lengths of the bag as built, so the membrane stays pre-stretched around the fill (its
+    /// tension confines the fill at ambient pressure); a value s makes the settled shape the
+    /// rest state with every spring's rest length × s ([`Membrane::relax_springs`]): 1 a
+    /// stress-free bag, above 1 a slack one (a balloon loosely enwrapping its fill).
+    /// Below 1 the bag is stretched around its fill (a balloon filled beyond its own size),
+    /// and its tension confines the fill. Valid: [0.8, 1.5].
+    #[serde(default)]
+    pub membrane_slack: Option<f64>,
+    /// Friction coefficient of the grains (grain-grain and grain-membrane pairs) while the fill
+    /// is fluidized, that is while no vacuum is applied (pressure difference ≤ 0: the
+    /// fluidize, immersion and relaxation phases); the grains' own friction returns as soon as
+    /// the evacuation starts. A DEM stand-in for the air flow that fluidizes a real bed: it
+    /// lets the fill flow around the object without dilating against the membrane. `null`:
+    /// the grains keep their friction throughout. The object-membrane friction is never
+    /// changed. Valid: [0, the grain's friction].
+    #[serde(default)]
+    pub fluidized_friction: Option<f64>,
     /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
     pub bulk_poisson_ratio: f64,
     /// Time step, s; `null`: `time_step_fraction` of the critical step.
@@ -204,6 +222,26 @@ impl GripperSpec {
             format!("(0, {big_r}) m (smaller than the bag)")
         })?;
         self.analytic().validate("gripper")?;
+        if let Some(mu) = self.fluidized_friction {
+            let top = self.grain.friction;
+            crate::error::check_derived(
+                (0.0..=top).contains(&mu),
+                "gripper.fluidized_friction",
+                mu,
+                || format!("[0, {top}] (at most gripper.grain.friction)"),
+            )?;
+        }
+        if let Some(slack) = self.membrane_slack {
+            check_range(
+                "gripper.membrane_slack",
+                slack,
+                0.8,
+                false,
+                1.5,
+                false,
+                "[0.8, 1.5]",
+            )?;
+        }
         if let Some(dt) = self.time_step {
             check_positive("gripper.time_step", dt)?;
         }
@@ -413,12 +451,10 @@ impl GripperSpec {
     ) -> Result<GripperRig, GripperError> {
         self.validate()?;
         let grain = self.grain.validate("gripper.grain")?;
+        let membrane_material = self.membrane_material()?;
+        let object_material = self.object.validate("gripper.object")?;
         let table = ContactTable::new(
-            vec![
-                grain,
-                self.membrane_material()?,
-                self.object.validate("gripper.object")?,
-            ],
+            vec![grain, membrane_material, object_material],
             &[],
             ContactVariant::default(),
         );
@@ -490,11 +526,30 @@ impl GripperSpec {
         }
         let mut bag = world.membranes()[0].clone();
         bag.velocity.fill(Vec3::zeros());
+        let fluidized = self.fluidized_friction.map(|mu| {
+            ContactTable::new(
+                vec![
+                    crate::dem::Material {
+                        friction: mu,
+                        ..grain
+                    },
+                    membrane_material,
+                    object_material,
+                ],
+                &[],
+                ContactVariant::default(),
+            )
+        });
+        let jammed = table.clone();
         let mut world =
             DemWorld::with_boundaries(particles, vec![], vec![bag], vec![object], table, settings)?;
         self.apply_step_fraction(&mut world)?;
         if failure.is_none() {
             failure = self.settle(&mut world, 0.0, progress).err();
+        }
+        let settled_membrane_strain = world.membranes()[0].mean_strain();
+        if let Some(slack) = self.membrane_slack {
+            world.relax_membrane_springs(0, slack)?;
         }
         // The process is quasi-static: mass scaling from here on, with the step it allows.
         if self.process_mass_scale != 1.0 {
@@ -519,13 +574,20 @@ impl GripperSpec {
         );
         world.set_object_center(0, start)?;
         let steps_per_period = ((self.control_period / dt).round() as u64).max(1);
-        Ok(GripperRig {
+        let mut rig = GripperRig {
             world,
             steps_per_period,
             lowest,
             object_radius: self.object_radius,
+            settled_membrane_strain,
+            jammed,
+            fluidized,
+            is_fluidized: false,
             failure,
-        })
+        };
+        // The process starts without vacuum.
+        rig.set_fluidized(true)?;
+        Ok(rig)
     }
 
     /// Runs the DEM grip cycle from `packing` (made by [`GripperSpec::pack`] of this spec):
@@ -687,6 +749,13 @@ pub struct GripperRig {
     /// z of the settled bag's lowest point, m.
     lowest: f64,
     object_radius: f64,
+    /// Mean spring strain of the settled membrane before `membrane_slack` is applied.
+    pub settled_membrane_strain: f64,
+    /// The contact table with the grains' friction, and the one while fluidized (if the
+    /// scene sets `fluidized_friction`).
+    jammed: ContactTable,
+    fluidized: Option<ContactTable>,
+    is_fluidized: bool,
     /// A failure of the settling (the rig must not be stepped then).
     pub failure: Option<String>,
 }
@@ -769,6 +838,27 @@ impl GripperRig {
         self.advance_steps(stage_target, dp, self.steps_near(period), true)
     }
 
+    /// True while the grains have the scene's `fluidized_friction` (no vacuum applied).
+    pub fn is_fluidized(&self) -> bool {
+        self.is_fluidized
+    }
+
+    /// Switches the grains' friction to the fluidized value (`true`, if the scene sets one) or
+    /// back to their own.
+    fn set_fluidized(&mut self, on: bool) -> Result<(), ConfigError> {
+        let on = on && self.fluidized.is_some();
+        if on != self.is_fluidized {
+            let table = if on {
+                self.fluidized.clone().expect("checked above")
+            } else {
+                self.jammed.clone()
+            };
+            self.world.set_contact_table(table)?;
+            self.is_fluidized = on;
+        }
+        Ok(())
+    }
+
     fn advance_steps(
         &mut self,
         stage_target: f64,
@@ -781,6 +871,8 @@ impl GripperRig {
                 "non-finite input: stage target {stage_target} m, pressure difference {dp} Pa"
             ));
         }
+        // Fluidized while no vacuum is applied; the grains jam with their own friction.
+        self.set_fluidized(dp <= 0.0).map_err(|e| e.to_string())?;
         let period = steps as f64 * self.world.time_step();
         let v = (stage_target - self.stage_position()) / period;
         let from = if ramp {

@@ -8,6 +8,7 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 
+use crate::packing_file;
 use sim_core::grip::{Fidelity, GripResult, Phase};
 use sim_core::scene::{GripperSpec, Packing};
 
@@ -30,6 +31,8 @@ pub struct Wall {
     pub packing: f64,
     pub cycle: f64,
     pub process: f64,
+    /// Mean spring strain of the settled membrane (NaN at the analytic fidelity).
+    pub settled_membrane_strain: f64,
 }
 
 impl Wall {
@@ -73,6 +76,7 @@ pub fn run_cycle_from(
                 packing: 0.0,
                 cycle,
                 process: cycle,
+                settled_membrane_strain: f64::NAN,
             },
         ));
     }
@@ -110,6 +114,7 @@ pub fn run_cycle_from(
         bar.set_message(format!("{label} {}", phase.name()));
     };
     let rig = spec.rig(packing, threads, &mut show)?;
+    let settled_membrane_strain = rig.settled_membrane_strain;
     let t2 = Instant::now();
     let mut r = spec.run_process(rig, &mut show);
     bar.finish_and_clear();
@@ -120,6 +125,7 @@ pub fn run_cycle_from(
             packing: packed,
             cycle: t1.elapsed().as_secs_f64(),
             process: t2.elapsed().as_secs_f64(),
+            settled_membrane_strain,
         },
     ))
 }
@@ -200,6 +206,12 @@ pub fn print_result(r: &GripResult, wall: Wall) {
         println!("bag_volume_after_evacuation_m3: {v1:.6e}");
     }
     println!("peak_immersion_force_n: {:.6}", r.peak_immersion_force());
+    if wall.settled_membrane_strain.is_finite() {
+        println!(
+            "settled_membrane_mean_strain: {:.6}",
+            wall.settled_membrane_strain
+        );
+    }
     println!("relaxation_settled: {}", r.relaxation_settled);
     println!("evacuation_settled: {}", r.evacuation_settled);
     println!("particles: {}", r.particles);
@@ -228,13 +240,21 @@ pub fn grip(
     youngs: Option<f64>,
     threads: usize,
     signal: Option<&Path>,
+    packing_file: Option<&Path>,
 ) -> Res {
     let mut spec = GripperSpec::load(scene)?;
     if let Some(e) = youngs {
         spec.grain.youngs_modulus = e;
         spec.validate()?;
     }
-    let (r, wall) = run_cycle(&spec, fidelity, threads, fidelity.name())?;
+    let packing = match packing_file {
+        Some(path) if fidelity != Fidelity::Analytic => Some(packing_file::load_or_pack(
+            &spec.at_fidelity(fidelity),
+            path,
+        )?),
+        _ => None,
+    };
+    let (r, wall) = run_cycle_from(&spec, fidelity, threads, fidelity.name(), packing.as_ref())?;
     print_result(&r, wall);
     if let Some(path) = signal {
         let mut csv = String::from(

@@ -174,6 +174,11 @@ enum Command {
         /// Write the load-cell signal to this CSV file.
         #[arg(long)]
         signal: Option<PathBuf>,
+        /// Packing file: read the fill from it if it exists (it must have been packed for the
+        /// same seed, particle radius, bag radius, membrane level and fill fraction), else pack
+        /// and write it there, so runs that differ in anything else share one packing.
+        #[arg(long)]
+        packing: Option<PathBuf>,
     },
     /// The load-cell force through one grip cycle for soft and rigid particles, phases shaded
     /// (paper Fig. 2): CSV and PNG in --out.
@@ -268,6 +273,7 @@ enum Command {
 
 mod gap_study;
 mod grip_studies;
+mod packing_file;
 mod speed_accuracy;
 mod stability_map;
 mod studies;
@@ -319,8 +325,17 @@ fn main() -> ExitCode {
             youngs,
             threads,
             signal,
-        } => gripper_level(&scene, fidelity)
-            .and_then(|f| grip_studies::grip(&scene, f, youngs, threads, signal.as_deref())),
+            packing,
+        } => gripper_level(&scene, fidelity).and_then(|f| {
+            grip_studies::grip(
+                &scene,
+                f,
+                youngs,
+                threads,
+                signal.as_deref(),
+                packing.as_deref(),
+            )
+        }),
         Command::ForceSignal {
             soft,
             rigid,
