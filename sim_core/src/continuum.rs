@@ -113,9 +113,79 @@ pub fn holding_force(r_in: f64, counterpressure: f64, friction: f64) -> f64 {
         * (0.5 - friction * std::f64::consts::PI / 4.0)
 }
 
+/// Holding force (N, positive: held) of a contact that covers only a cap of the object's upper
+/// hemisphere, of half-angle `wrap` (rad, in (0, pi/2], measured from the top): Eq. 8's
+/// integration over the cap instead of the whole hemisphere. With a uniform normal pressure
+/// `p` (Pa) on the cap and the friction at its Coulomb limit `mu p` along the surface against
+/// the pull, the pressure pushes the object out with `p pi r^2 sin^2(wrap)` and the friction
+/// holds it with `mu p 2 pi r^2 (wrap/2 - sin(2 wrap)/4)`, so
+/// `F = p r^2 pi [mu (wrap - sin(wrap) cos(wrap)) - sin^2(wrap)]`.
+/// At `wrap = pi/2` this is Eq. 8 ([`holding_force`]).
+pub fn cap_holding_force(r_in: f64, pressure: f64, friction: f64, wrap: f64) -> f64 {
+    let (sn, cs) = wrap.sin_cos();
+    pressure * r_in * r_in * std::f64::consts::PI * (friction * (wrap - sn * cs) - sn * sn)
+}
+
+/// The smallest wrap half-angle (rad) from which a pressed cap holds the object
+/// ([`cap_holding_force`] > 0) for friction `mu`; `None` when not even the whole upper
+/// hemisphere holds (`mu <= 2/pi`, Eq. 8's critical friction). The bracket of the sign change
+/// is `(atan(1/mu), pi/2]`: below `atan(1/mu)` the bracket term falls with the wrap, above it
+/// rises; bisection to 1e-15 rad.
+pub fn critical_wrap_angle(friction: f64) -> Option<f64> {
+    if !(friction.is_finite() && friction > CRITICAL_FRICTION) {
+        return None;
+    }
+    let f = |w: f64| cap_holding_force(1.0, 1.0, friction, w);
+    let (mut lo, mut hi) = ((1.0 / friction).atan(), std::f64::consts::FRAC_PI_2);
+    while hi - lo > 1e-15 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > 0.0 {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_cap_to_the_equator_is_eq_8_and_smaller_caps_hold_less() {
+        let (r, p) = (0.01, 54e3);
+        for mu in [0.0, 0.3, CRITICAL_FRICTION, 1.0, 1.16, 2.0] {
+            let cap = cap_holding_force(r, p, mu, std::f64::consts::FRAC_PI_2);
+            let eq8 = holding_force(r, p, mu);
+            println!("mu {mu}: cap to 90 deg {cap} N, Eq. 8 {eq8} N");
+            assert!((cap - eq8).abs() <= 1e-12 * eq8.abs().max(1.0));
+        }
+        // For mu = 1.16 the holding force grows with the wrap beyond atan(1/mu).
+        let w: Vec<f64> = (0..=18).map(|k| (50.0 + 2.5 * k as f64).to_radians()).collect();
+        let f: Vec<f64> = w.iter().map(|&a| cap_holding_force(r, p, 1.16, a)).collect();
+        assert!(f.windows(2).all(|x| x[1] > x[0]), "{f:?}");
+    }
+
+    #[test]
+    fn the_critical_wrap_angle_separates_pushing_out_from_holding() {
+        for mu in [0.7, 1.0, 1.16, 2.0, 10.0] {
+            let c = critical_wrap_angle(mu).expect("held above mu_c");
+            let f = |w: f64| cap_holding_force(1.0, 1.0, mu, w);
+            println!("mu {mu}: critical wrap {:.6} deg", c.to_degrees());
+            assert!(f(c - 1e-6) < 0.0 && f(c + 1e-6) > 0.0);
+            assert!(c > (1.0 / mu).atan() && c <= std::f64::consts::FRAC_PI_2);
+        }
+        // The paper's membrane friction: a cap must reach about 62 degrees.
+        let c = critical_wrap_angle(1.16).unwrap().to_degrees();
+        assert!((c - 62.0).abs() < 1.0, "{c}");
+        // Just above mu_c only the whole hemisphere holds.
+        let c = critical_wrap_angle(CRITICAL_FRICTION * (1.0 + 1e-9)).unwrap();
+        assert!((c - std::f64::consts::FRAC_PI_2).abs() < 1e-3, "{c}");
+        for mu in [0.0, 0.5, CRITICAL_FRICTION, f64::NAN] {
+            assert_eq!(critical_wrap_angle(mu), None, "mu {mu}");
+        }
+    }
 
     const P_VAC: f64 = 90e3;
 

@@ -49,6 +49,26 @@ fn prints_the_continuum_figures() {
     assert!((value(&out, "holding_force_n") - holding_force(0.01, pc, 1.16)).abs() < 1e-6);
     assert!((value(&out, "critical_friction") - CRITICAL_FRICTION).abs() < 1e-12);
     assert!(value(&out, "holding_force_n") > 0.0, "held above mu_c");
+    // The default cap is the hemisphere: Eq. 8 itself.
+    assert!((value(&out, "cap_holding_force_n") - value(&out, "holding_force_n")).abs() < 1e-6);
+    assert!((value(&out, "critical_wrap_angle_deg") - 62.3).abs() < 0.05);
+    // A 65 degree cap holds a sixteenth as much; 50 degrees pushes the object out.
+    let mut cap = args.to_vec();
+    cap.extend(["--wrap-angle", "65"]);
+    let (ok, out, err) = jamgrip(&cap);
+    assert!(ok, "{err}");
+    let f65 = value(&out, "cap_holding_force_n");
+    let last = cap.len() - 1;
+    println!("65 deg cap: {f65} N");
+    assert!(f65 > 0.0 && f65 < 0.1 * value(&out, "holding_force_n"));
+    cap[last] = "50";
+    let (_, out, _) = jamgrip(&cap);
+    assert!(value(&out, "cap_holding_force_n") < 0.0);
+    for bad in ["0", "91", "nan"] {
+        cap[last] = bad;
+        let (ok, _, err) = jamgrip(&cap);
+        assert!(!ok && err.contains("wrap_angle") && err.contains("(0, 90]"), "{err}");
+    }
 }
 
 /// `jamgrip continuum` arguments for the given values (strings, so that bad values pass through).

@@ -82,6 +82,10 @@ enum Command {
         /// Friction coefficient between membrane and object.
         #[arg(long)]
         mu: f64,
+        /// Half-angle of the cap of the object the gripper covers, degrees in (0, 90]: prints
+        /// the holding force of Eq. 8 integrated over that cap (90: Eq. 8 itself).
+        #[arg(long, default_value_t = 90.0)]
+        wrap_angle: f64,
     },
     /// The hollow-sphere scene (paper Fig. 9): pressure on the rigid inner sphere at rest, for
     /// one granulate modulus or, with --sweep, for log-spaced moduli from 1e6 to 1e10 Pa
@@ -298,7 +302,8 @@ fn main() -> ExitCode {
             nu,
             p_vac,
             mu,
-        } => continuum(r_in, r_out, nu, p_vac, mu),
+            wrap_angle,
+        } => continuum(r_in, r_out, nu, p_vac, mu, wrap_angle),
         Command::HollowSphere {
             scene,
             youngs,
@@ -592,8 +597,18 @@ fn continuum(
     nu: f64,
     p_vac: f64,
     mu: f64,
+    wrap_angle: f64,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    use sim_core::continuum::{counterpressure_as_published, HollowSphere, CRITICAL_FRICTION};
+    use sim_core::continuum::{
+        cap_holding_force, counterpressure_as_published, critical_wrap_angle, HollowSphere,
+        CRITICAL_FRICTION,
+    };
+    if !(wrap_angle.is_finite() && wrap_angle > 0.0 && wrap_angle <= 90.0) {
+        return Err(format!(
+            "wrap_angle = {wrap_angle} is out of range: valid range is (0, 90] degrees"
+        )
+        .into());
+    }
     if !(p_vac.is_finite() && p_vac >= 0.0) {
         return Err(format!("p_vac = {p_vac} is out of range: valid range is [0, inf)").into());
     }
@@ -609,5 +624,18 @@ fn continuum(
         "counterpressure_as_published_pa: {:.6}",
         counterpressure_as_published(r_out / r_in, nu, p_vac)
     );
+    println!(
+        "cap_holding_force_n: {:.6}",
+        cap_holding_force(
+            r_in,
+            shell.counterpressure(p_vac),
+            mu,
+            wrap_angle.to_radians()
+        )
+    );
+    match critical_wrap_angle(mu) {
+        Some(w) => println!("critical_wrap_angle_deg: {:.6}", w.to_degrees()),
+        None => println!("critical_wrap_angle_deg: none"),
+    }
     Ok(())
 }
