@@ -313,3 +313,22 @@ fn fluidized_grains_lose_their_friction_until_the_vacuum_and_regain_it() {
     );
     assert_eq!(rig.world.contact_table().len(), 3);
 }
+
+#[test]
+fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
+    for (plain, cup) in [
+        ("gripper_eps.yaml", "gripper_eps_cup.yaml"),
+        ("gripper_glass.yaml", "gripper_glass_cup.yaml"),
+    ] {
+        let mut base = scene(plain);
+        let cup = scene(cup);
+        cup.validate().expect("valid");
+        base.mount_angle = 85.0;
+        base.membrane_slack = Some(0.9);
+        base.process.fluidize_overpressure = 0.0;
+        base.process.indentation_depth = 0.04;
+        base.process.pull_distance = 0.05;
+        base.default_fidelity = Fidelity::Full;
+        assert_eq!(base, cup, "{plain} with the cup edits");
+    }
+}
