@@ -61,7 +61,11 @@ fn bad_process_parameters_are_refused_before_anything_runs() {
 #[test]
 fn bad_fidelity_fields_are_refused_with_the_field_and_range() {
     type Break = fn(&mut GripperSpec);
-    let cases: [(&str, &str, Break); 6] = [
+    let cases: [(&str, &str, Break); 7] = [
+        // Fluidizing can only lower the grains' friction (0.16).
+        ("gripper.fluidized_friction", "[0, 0.16]", |s| {
+            s.fluidized_friction = Some(0.5)
+        }),
         ("gripper.membrane_slack", "[0.8, 1.5]", |s| {
             s.membrane_slack = Some(2.0)
         }),

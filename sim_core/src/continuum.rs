@@ -162,8 +162,13 @@ mod tests {
             assert!((cap - eq8).abs() <= 1e-12 * eq8.abs().max(1.0));
         }
         // For mu = 1.16 the holding force grows with the wrap beyond atan(1/mu).
-        let w: Vec<f64> = (0..=18).map(|k| (50.0 + 2.5 * k as f64).to_radians()).collect();
-        let f: Vec<f64> = w.iter().map(|&a| cap_holding_force(r, p, 1.16, a)).collect();
+        let w: Vec<f64> = (0..=18)
+            .map(|k| (50.0 + 2.5 * k as f64).to_radians())
+            .collect();
+        let f: Vec<f64> = w
+            .iter()
+            .map(|&a| cap_holding_force(r, p, 1.16, a))
+            .collect();
         assert!(f.windows(2).all(|x| x[1] > x[0]), "{f:?}");
     }
 

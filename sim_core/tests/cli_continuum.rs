@@ -67,7 +67,10 @@ fn prints_the_continuum_figures() {
     for bad in ["0", "91", "nan"] {
         cap[last] = bad;
         let (ok, _, err) = jamgrip(&cap);
-        assert!(!ok && err.contains("wrap_angle") && err.contains("(0, 90]"), "{err}");
+        assert!(
+            !ok && err.contains("wrap_angle") && err.contains("(0, 90]"),
+            "{err}"
+        );
     }
 }
 

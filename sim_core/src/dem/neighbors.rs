@@ -242,8 +242,9 @@ struct RowBuilder<'a> {
 }
 
 impl RowBuilder<'_> {
-    /// Builds rows `rows`: partners `j > i` within `r_i + r_j + skin`, touching pairs first, each with
-    /// the history and touching flag it had in the previous list (zero if it was not listed).
+    /// Builds rows `rows`: partners `j > i` within `r_i + r_j + skin`, touching pairs first,
+    /// each with the history and touching flag it had in the previous list (zero if it was
+    /// not listed).
     fn rows(&self, rows: Range<usize>) -> BuiltRows {
         let (l, g) = (self.list, &self.grid);
         let mut out = BuiltRows {

@@ -93,13 +93,12 @@ pub struct GripperSpec {
     /// model: the object's load does not include Δp over the sealed patch.
     #[serde(default)]
     pub suction: bool,
-    /// The membrane's rest state once the fill has settled: `null` keeps the springs' rest
-    /// lengths of the bag as built, so the membrane stays pre-stretched around the fill (its
-    /// tension confines the fill at ambient pressure); a value s makes the settled shape the
-    /// rest state with every spring's rest length × s ([`Membrane::relax_springs`]): 1 a
-    /// stress-free bag, above 1 a slack one (a balloon loosely enwrapping its fill).
-    /// Below 1 the bag is stretched around its fill (a balloon filled beyond its own size),
-    /// and its tension confines the fill. Valid: [0.8, 1.5].
+    /// The membrane's rest state once the fill has settled. `null` keeps the rest lengths of
+    /// the bag as built, which the settled fill stretches a little (mean spring strain 0.6 %
+    /// in the EPS scene, 2.3 % in the glass one). A value s makes the settled shape the rest
+    /// state with every spring's rest length × s ([`Membrane::relax_springs`]): 1 a
+    /// stress-free bag; below 1 a bag stretched around its fill (a balloon filled beyond its
+    /// own size), whose tension confines the fill; above 1 a slack one. Valid: [0.8, 1.5].
     #[serde(default)]
     pub membrane_slack: Option<f64>,
     /// Friction coefficient of the grains (grain-grain and grain-membrane pairs) while the fill
@@ -848,10 +847,9 @@ impl GripperRig {
     fn set_fluidized(&mut self, on: bool) -> Result<(), ConfigError> {
         let on = on && self.fluidized.is_some();
         if on != self.is_fluidized {
-            let table = if on {
-                self.fluidized.clone().expect("checked above")
-            } else {
-                self.jammed.clone()
+            let table = match (&self.fluidized, on) {
+                (Some(fluidized), true) => fluidized.clone(),
+                _ => self.jammed.clone(),
             };
             self.world.set_contact_table(table)?;
             self.is_fluidized = on;

@@ -35,7 +35,8 @@ pub fn load_or_pack(
         return Ok(packing);
     }
     let packing = spec.pack()?;
-    write(path, &want, &packing)?;
+    write(path, &want, &packing)
+        .map_err(|e| format!("packing file {}: cannot write it: {e}", path.display()))?;
     println!("packing: written to {}", path.display());
     Ok(packing)
 }
@@ -52,7 +53,8 @@ fn write(path: &Path, key: &str, p: &Packing) -> std::io::Result<()> {
 }
 
 fn read(path: &Path, want: &str) -> Result<Packing, Box<dyn std::error::Error>> {
-    let text = std::fs::read_to_string(path)?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("packing file {}: cannot read it: {e}", path.display()))?;
     let bad = |what: String| format!("packing file {}: {what}", path.display());
     let mut lines = text.lines();
     if lines.next() != Some(MAGIC) {
