@@ -259,15 +259,8 @@ impl DemWorld {
             Some(dt) => check_positive("time_step", dt)?,
             None => limits.default_step(),
         };
-        if dt > limits.critical() && !settings.force_time_step {
-            return Err(ConfigError::TimeStepAboveCritical {
-                field: "time_step".into(),
-                value: dt,
-                limit: limits.critical(),
-                rayleigh: limits.rayleigh,
-                hertz: limits.hertz_contact,
-                membrane: limits.membrane,
-            });
+        if !settings.force_time_step {
+            step_within(&limits, dt)?;
         }
         let team = Team::new(settings.threads).map_err(|e| ConfigError::ThreadPool {
             threads: settings.threads,
@@ -721,15 +714,8 @@ impl DemWorld {
     /// Nothing changes on error.
     pub fn set_time_step(&mut self, dt: f64, force: bool) -> Result<(), ConfigError> {
         let dt = check_positive("time_step", dt)?;
-        if dt > self.limits.critical() && !force {
-            return Err(ConfigError::TimeStepAboveCritical {
-                field: "time_step".into(),
-                value: dt,
-                limit: self.limits.critical(),
-                rayleigh: self.limits.rayleigh,
-                hertz: self.limits.hertz_contact,
-                membrane: self.limits.membrane,
-            });
+        if !force {
+            step_within(&self.limits, dt)?;
         }
         self.dt = dt;
         Ok(())
@@ -793,30 +779,22 @@ impl DemWorld {
             &table,
             self.settings.impact_velocity,
         );
-        if self.dt > limits.critical() {
-            return Err(ConfigError::TimeStepAboveCritical {
-                field: "time_step".into(),
-                value: self.dt,
-                limit: limits.critical(),
-                rayleigh: limits.rayleigh,
-                hertz: limits.hertz_contact,
-                membrane: limits.membrane,
-            });
-        }
+        step_within(&limits, self.dt)?;
         self.table = table;
         self.limits = limits;
         Ok(())
     }
 
+    /// `k` is the index of a membrane.
+    fn check_membrane(&self, k: usize) -> Result<usize, ConfigError> {
+        let n = self.boundaries.membranes.len();
+        crate::error::check_index("membrane", k, n, "[0, number of membranes)")
+    }
+
     /// Makes membrane `k`'s current shape its springs' rest state, lengths × `slack`
     /// ([`Membrane::relax_springs`]). The energy reference restarts from here.
     pub fn relax_membrane_springs(&mut self, k: usize, slack: f64) -> Result<(), ConfigError> {
-        crate::error::check_index(
-            "membrane",
-            k,
-            self.boundaries.membranes.len(),
-            "[0, number of membranes)",
-        )?;
+        self.check_membrane(k)?;
         self.boundaries.membranes[k].relax_springs(slack)?;
         self.initial_energy = self.total_energy();
         Ok(())
@@ -835,12 +813,7 @@ impl DemWorld {
     /// Sets the pressure difference across membrane `k` (Pa, finite; negative is overpressure on
     /// the evacuated side). It acts from the next force evaluation on.
     pub fn set_pressure_difference(&mut self, k: usize, dp: f64) -> Result<(), ConfigError> {
-        crate::error::check_index(
-            "membrane",
-            k,
-            self.boundaries.membranes.len(),
-            "[0, number of membranes)",
-        )?;
+        self.check_membrane(k)?;
         let dp = check_range(
             "pressure_difference",
             dp,
@@ -887,8 +860,7 @@ impl DemWorld {
         v: usize,
         velocity: Vec3,
     ) -> Result<(), ConfigError> {
-        let n = self.boundaries.membranes.len();
-        crate::error::check_index("membrane", k, n, "[0, number of membranes)")?;
+        self.check_membrane(k)?;
         let m = &mut self.boundaries.membranes[k];
         crate::error::check_index("vertex", v, m.velocity.len(), "[0, number of vertices)")?;
         crate::error::check_finite3("vertex_velocity", velocity.into())?;
@@ -997,6 +969,21 @@ impl DemWorld {
                 .sum::<usize>()
             + self.boundaries.heap_bytes()
     }
+}
+
+/// A step `dt` (s) at or below the critical step of `limits`, else the error that names both.
+fn step_within(limits: &TimeStepLimits, dt: f64) -> Result<(), ConfigError> {
+    if dt > limits.critical() {
+        return Err(ConfigError::TimeStepAboveCritical {
+            field: "time_step".into(),
+            value: dt,
+            limit: limits.critical(),
+            rayleigh: limits.rayleigh,
+            hertz: limits.hertz_contact,
+            membrane: limits.membrane,
+        });
+    }
+    Ok(())
 }
 
 fn check_material(field: &str, id: MaterialId, table: &ContactTable) -> Result<(), ConfigError> {
