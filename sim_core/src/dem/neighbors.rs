@@ -242,9 +242,8 @@ struct RowBuilder<'a> {
 }
 
 impl RowBuilder<'_> {
-    /// Builds rows `rows`: partners `j > i` within `r_i + r_j + skin`, touching pairs first,
-    /// each with the history and touching flag it had in the previous list (zero if it was
-    /// not listed).
+    /// Builds rows `rows`: partners `j > i` within `r_i + r_j + skin`, sorted by index, each with
+    /// the history and touching flag it had in the previous list (zero if it was not listed).
     fn rows(&self, rows: Range<usize>) -> BuiltRows {
         let (l, g) = (self.list, &self.grid);
         let mut out = BuiltRows {
@@ -253,9 +252,6 @@ impl RowBuilder<'_> {
             history: Vec::new(),
             touching: Vec::new(),
         };
-        // Scratch of the row reordering.
-        let mut order: Vec<usize> = Vec::new();
-        let mut row: Vec<(u32, Vec3, u8)> = Vec::new();
         for i in rows {
             let xi = self.position[i];
             let ri = self.radius[i];
@@ -280,31 +276,12 @@ impl RowBuilder<'_> {
                     }
                 }
             }
-            // Deterministic row order independent of the cell layout: the pairs that touched
-            // at the last force evaluation first, each group by partner index. Contacts last
-            // many steps, so the kernel's touch test then changes outcome once per row instead
-            // of at random, which the branch predictor follows.
+            // Deterministic row order independent of the cell layout: by partner index.
             out.partner[row_start..].sort_unstable();
             for k in row_start..out.partner.len() {
                 let (h, t) = self.previous(i, out.partner[k] as usize);
                 out.history.push(h);
                 out.touching.push(t);
-            }
-            order.clear();
-            order.extend(row_start..out.partner.len());
-            order.sort_by_key(|&k| out.touching[k] == 0);
-            if order.iter().enumerate().any(|(a, &k)| k != row_start + a) {
-                row.clear();
-                row.extend(
-                    order
-                        .iter()
-                        .map(|&k| (out.partner[k], out.history[k], out.touching[k])),
-                );
-                for (a, &(j, h, t)) in row.iter().enumerate() {
-                    out.partner[row_start + a] = j;
-                    out.history[row_start + a] = h;
-                    out.touching[row_start + a] = t;
-                }
             }
             out.end.push(out.partner.len() as u32);
         }
@@ -328,8 +305,7 @@ impl RowBuilder<'_> {
         let sign = if oi < oj { 1.0 } else { -1.0 };
         let old = l.old_start[row] as usize..l.old_start[row + 1] as usize;
         l.old_partner[old.clone()]
-            .iter()
-            .position(|&p| p == partner)
+            .binary_search(&partner)
             .map(|pos| {
                 (
                     l.old_history[old.start + pos] * sign,
