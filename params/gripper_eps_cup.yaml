@@ -4,8 +4,9 @@
 # filled beyond its own size), no fluidizing overpressure, 40 mm of stage travel after contact.
 # Otherwise exactly the scene of the matching params/gripper_*.yaml, whose comments cite the
 # materials. Measured at full fidelity (jamgrip grip --fidelity full --threads 1 --scene THIS):
-# EPS lifts the object during the evacuation (-0.47 N at 74 kPa) and holds 0.26 N; glass keeps
-# pushing (35.6 N at the end of the evacuation) and holds 0.
+# EPS lifts the object during the evacuation (-0.24 N at 81 kPa) and holds 0.128 N (0.26 N in a
+# run of a since reverted kernel variant); glass keeps pushing (35.6 N at the end of the
+# evacuation) and holds 0.
 gripper_sim:
   ros__parameters:
     gripper:
