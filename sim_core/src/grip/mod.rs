@@ -74,6 +74,8 @@ pub struct GripResult {
     pub invalid_overlap: bool,
     /// The membrane crossed itself.
     pub self_intersection: bool,
+    /// Mean spring strain of the settled membrane (`None` at the analytic fidelity).
+    pub settled_membrane_strain: Option<f64>,
     /// The failure that stopped the run, if one did.
     pub failure: Option<String>,
 }
@@ -119,6 +121,7 @@ impl GripResult {
             peak_overlap_ratio: 0.0,
             invalid_overlap: false,
             self_intersection: false,
+            settled_membrane_strain: None,
             failure: None,
         }
     }

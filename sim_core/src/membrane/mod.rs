@@ -663,7 +663,7 @@ mod tests {
         println!("largest vertex force after relaxing: {spring_free:e} N");
         assert!(
             spring_free < 1e-9,
-            "only the bending of the larger sphere is left"
+            "a uniform stretch keeps the hinge angles, so nothing is left"
         );
         // A slack bag: its springs are 10 % longer than the shape, so it is compressed.
         m.relax_springs(1.1).unwrap();

@@ -656,6 +656,7 @@ impl GripperSpec {
             peak_overlap_ratio: d.peak_overlap_ratio,
             invalid_overlap: d.invalid_overlap.is_some(),
             self_intersection: d.self_intersection.is_some(),
+            settled_membrane_strain: Some(rig.settled_membrane_strain),
             failure,
             ..GripResult::from_cycle(
                 Fidelity::Full,

@@ -31,8 +31,6 @@ pub struct Wall {
     pub packing: f64,
     pub cycle: f64,
     pub process: f64,
-    /// Mean spring strain of the settled membrane (NaN at the analytic fidelity).
-    pub settled_membrane_strain: f64,
 }
 
 impl Wall {
@@ -76,7 +74,6 @@ pub fn run_cycle_from(
                 packing: 0.0,
                 cycle,
                 process: cycle,
-                settled_membrane_strain: f64::NAN,
             },
         ));
     }
@@ -114,7 +111,6 @@ pub fn run_cycle_from(
         bar.set_message(format!("{label} {}", phase.name()));
     };
     let rig = spec.rig(packing, threads, &mut show)?;
-    let settled_membrane_strain = rig.settled_membrane_strain;
     let t2 = Instant::now();
     let mut r = spec.run_process(rig, &mut show);
     bar.finish_and_clear();
@@ -125,7 +121,6 @@ pub fn run_cycle_from(
             packing: packed,
             cycle: t1.elapsed().as_secs_f64(),
             process: t2.elapsed().as_secs_f64(),
-            settled_membrane_strain,
         },
     ))
 }
@@ -206,11 +201,8 @@ pub fn print_result(r: &GripResult, wall: Wall) {
         println!("bag_volume_after_evacuation_m3: {v1:.6e}");
     }
     println!("peak_immersion_force_n: {:.6}", r.peak_immersion_force());
-    if wall.settled_membrane_strain.is_finite() {
-        println!(
-            "settled_membrane_mean_strain: {:.6}",
-            wall.settled_membrane_strain
-        );
+    if let Some(strain) = r.settled_membrane_strain {
+        println!("settled_membrane_mean_strain: {strain:.6}");
     }
     println!("relaxation_settled: {}", r.relaxation_settled);
     println!("evacuation_settled: {}", r.evacuation_settled);
