@@ -25,6 +25,18 @@ fn spec(radius: f64, level: u32, side: EvacuatedSide) -> MembraneSpec {
     }
 }
 
+/// A dense seeded packing of spheres of radius `r` filling a level-3 bag of radius `bag_r`, m.
+fn bag_fill(bag_r: f64, r: f64) -> sim_core::scene::Packing {
+    pack_shell(&ShellPackingSpec {
+        center: [0.0; 3],
+        inner_radius: 0.0,
+        outer_radius: bag_r * flatness(3) * (1.0 - 1e-4),
+        particle_radius: r,
+        seed: 11,
+    })
+    .unwrap()
+}
+
 fn no_gravity() -> DemSettings {
     DemSettings {
         gravity: Vec3::zeros(),
@@ -171,14 +183,7 @@ fn membrane_bag_contains_its_spheres_under_full_vacuum_for_1e5_steps() {
     let bag_r = 0.02;
     let m = Membrane::new(&spec(bag_r, 3, EvacuatedSide::Inside), 1, "bag").unwrap();
     let r = 0.002;
-    let packing = pack_shell(&ShellPackingSpec {
-        center: [0.0; 3],
-        inner_radius: 0.0,
-        outer_radius: bag_r * flatness(3) * (1.0 - 1e-4),
-        particle_radius: r,
-        seed: 11,
-    })
-    .unwrap();
+    let packing = bag_fill(bag_r, r);
     let mut particles = Particles::default();
     for x in &packing.positions {
         particles.push(*x, r, 2500.0, 0);
@@ -380,4 +385,108 @@ fn a_bag_hanging_from_its_mount_passes_its_weight_to_the_mount() {
     println!("relative difference {rel:.2e} (tolerance 1e-4)");
     assert!(rel.abs() < 1e-4, "mount carries the weight");
     assert!(mount.x.abs() + mount.y.abs() < 1e-3 * weight);
+}
+
+/// The membrane coupling on several threads: a bag of spheres under vacuum with an object
+/// pressed into its bottom, built with 1, 2 and 3 threads. The first force evaluation (at
+/// construction) agrees to rounding (the threads sum the vertex forces in another order), and
+/// a run repeated on the same thread count is bit-identical.
+#[test]
+fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
+    let bag_r = 0.02;
+    let r = 0.002;
+    let packing = bag_fill(bag_r, r);
+    let build = |threads: usize| {
+        let m = Membrane::new(&spec(bag_r, 3, EvacuatedSide::Inside), 1, "bag").unwrap();
+        let mut particles = Particles::default();
+        // Spread out by 4 %, so the outer spheres press into the membrane from the start.
+        for x in &packing.positions {
+            particles.push(*x * 1.04, r, 2500.0, 0);
+        }
+        // Its top 1 mm into the membrane's lowest vertex.
+        let object = KinematicSphere {
+            center: Vec3::new(0.0, 0.0, -bag_r - 0.008 + 1e-3),
+            velocity: Vec3::new(0.0, 0.0, 0.01),
+            radius: 0.008,
+            material: 2,
+        };
+        let contacts = table(vec![
+            material(1e8, 0.245, 0.5, 0.16, 2500.0),
+            material(1e8, 0.245, 0.926, 1.16, 2500.0),
+            material(2.8e9, 0.38, 0.67, 1.2, 7800.0),
+        ]);
+        let mut w = DemWorld::with_boundaries(
+            particles,
+            vec![],
+            vec![m],
+            vec![object],
+            contacts,
+            DemSettings {
+                threads,
+                ..no_gravity()
+            },
+        )
+        .unwrap();
+        // One step under a vacuum, so the pressure loads are in the compared forces.
+        w.set_pressure_difference(0, 5e4).unwrap();
+        w.step().unwrap();
+        w
+    };
+    let one = build(1);
+    let d = one.diagnostics();
+    println!(
+        "{} spheres, {} membrane contacts, {} object contacts",
+        one.particles().len(),
+        d.membrane_contacts,
+        d.object_contacts
+    );
+    assert!(d.membrane_contacts > 50 && d.object_contacts > 0);
+    let scale = one.membranes()[0]
+        .forces()
+        .iter()
+        .chain(&one.particles().force)
+        .map(|f| f.norm())
+        .fold(0.0, f64::max);
+    for threads in [2, 3] {
+        let w = build(threads);
+        assert_eq!(w.diagnostics().membrane_contacts, d.membrane_contacts);
+        assert_eq!(w.diagnostics().object_contacts, d.object_contacts);
+        let worst = |a: &[Vec3], b: &[Vec3]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).norm())
+                .fold(0.0, f64::max)
+        };
+        let vertex = worst(one.membranes()[0].forces(), w.membranes()[0].forces());
+        let sphere = worst(&one.particles().force, &w.particles().force);
+        let load = (one.object_loads()[0].force - w.object_loads()[0].force).norm();
+        println!(
+            "{threads} threads: largest difference from 1 thread, vertex forces {vertex:.2e} N, \
+             sphere forces {sphere:.2e} N, object load {load:.2e} N (largest force {scale:.3e} N)"
+        );
+        for diff in [vertex, sphere, load] {
+            assert!(diff <= 1e-12 * scale, "{diff:.3e} against {scale:.3e}");
+        }
+    }
+    let state = |threads: usize| {
+        let mut w = build(threads);
+        w.run(300).unwrap();
+        let bits = |v: &[Vec3]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|x| x.iter().map(|c| c.to_bits()))
+                .collect()
+        };
+        let mut s = bits(&w.particles().position);
+        s.extend(bits(w.membranes()[0].positions()));
+        s.extend(bits(&[w.object_loads()[0].force]));
+        s
+    };
+    let a = state(2);
+    let b = state(2);
+    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    println!(
+        "2 threads, 300 steps twice: {differing} of {} state words differ",
+        a.len()
+    );
+    assert_eq!(differing, 0);
 }

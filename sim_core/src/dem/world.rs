@@ -594,6 +594,7 @@ impl DemWorld {
                 &self.table,
                 self.dt,
                 self.step + 1,
+                &self.team,
             );
             membrane_contacts = b.membrane_contacts;
             object_contacts = b.object_contacts;

@@ -506,7 +506,16 @@ impl Membrane {
     /// Spring, bending and pressure forces added to the vertex force accumulators (the paper's
     /// step 4, with the pressure load of step 2).
     pub(crate) fn add_internal_forces(&mut self) {
-        let (x, v, force) = (&self.position, &self.velocity, &mut self.force);
+        let mut force = std::mem::take(&mut self.force);
+        self.add_elastic_forces(&mut force);
+        self.add_pressure_forces(&mut force);
+        self.force = force;
+    }
+
+    /// Adds the spring (with dashpot) and bending forces of the current state to `force`
+    /// (one entry per vertex), N.
+    pub(crate) fn add_elastic_forces(&self, force: &mut [Vec3]) {
+        let (x, v) = (&self.position, &self.velocity);
         let k = self.spring_constant;
         for s in &self.springs {
             let [a, b] = s.vertices.map(|i| i as usize);
@@ -525,25 +534,40 @@ impl Membrane {
                 add_bending_force(x, h, self.bending_stiffness, rest, force);
             }
         }
-        if self.pressure_difference != 0.0 {
-            // Outward normal N = (b - a) x (c - a) has |N| = 2 A, so A dp n = dp N / 2; a third
-            // to each vertex.
-            let sign = match self.evacuated_side {
-                EvacuatedSide::Inside => -1.0,
-                EvacuatedSide::Outside => 1.0,
-            };
-            let scale = sign * self.pressure_difference / 6.0;
-            for (t, tri) in self.triangles.iter().enumerate() {
-                if self.seal_object_contacts && self.sealed.get(t).copied().unwrap_or(false) {
-                    continue;
-                }
-                let [a, b, c] = tri.map(|i| i as usize);
-                let f = (x[b] - x[a]).cross(&(x[c] - x[a])) * scale;
-                force[a] += f;
-                force[b] += f;
-                force[c] += f;
-            }
+    }
+
+    /// Adds the pressure load `A dp` along each triangle's inward normal (outward when the
+    /// outside is evacuated), a third to each corner, to `force`, N; sealed triangles carry none.
+    pub(crate) fn add_pressure_forces(&self, force: &mut [Vec3]) {
+        if self.pressure_difference == 0.0 {
+            return;
         }
+        let x = &self.position;
+        // Outward normal N = (b - a) x (c - a) has |N| = 2 A, so A dp n = dp N / 2; a third
+        // to each vertex.
+        let sign = match self.evacuated_side {
+            EvacuatedSide::Inside => -1.0,
+            EvacuatedSide::Outside => 1.0,
+        };
+        let scale = sign * self.pressure_difference / 6.0;
+        for (t, tri) in self.triangles.iter().enumerate() {
+            if self.seal_object_contacts && self.sealed.get(t).copied().unwrap_or(false) {
+                continue;
+            }
+            let [a, b, c] = tri.map(|i| i as usize);
+            let f = (x[b] - x[a]).cross(&(x[c] - x[a])) * scale;
+            force[a] += f;
+            force[b] += f;
+            force[c] += f;
+        }
+    }
+
+    /// The cost of [`Membrane::add_elastic_forces`] in sphere-triangle candidate pairs, for
+    /// balancing it against the contacts on another thread: (springs + 2 hinges) / 6, from a
+    /// `perf record` of the full-fidelity gripper (level 3: 5760 springs and hinge units took
+    /// 5.1 % of the samples, its 3600 candidate pairs 19.5 %).
+    pub(crate) fn elastic_work(&self) -> usize {
+        (self.springs.len() + 2 * self.hinges.len()) / 6
     }
 
     /// Largest stable step of the spring network alone (explicit central differences): the

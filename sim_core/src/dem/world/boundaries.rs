@@ -27,6 +27,7 @@ use std::collections::HashMap;
 use super::super::hertz_mindlin::{hertz_mindlin, ContactGeometry};
 use super::super::kinematic::{KinematicSphere, SphereLoad};
 use super::super::material::{ContactTable, MaterialId};
+use super::super::parallel::{split_front, Team};
 use super::super::Vec3;
 use crate::membrane::triangle::{closest_point, spread, ClosestPoint, Feature};
 use crate::membrane::{side_if_above, Membrane, TrackedPair};
@@ -95,8 +96,39 @@ pub(super) struct Boundaries {
     particle_bound: f64,
     vertex_bound: f64,
     pub builds: u64,
+    /// Longest mesh edge at the last list build, m (infinite before the first).
+    longest_edge: f64,
     scratch: Vec<Candidate>,
     slot_of: Vec<u32>,
+    /// One per thread of the sphere-side contacts (see [`Boundaries::compute_forces`]).
+    tasks: Vec<TaskScratch>,
+}
+
+/// What one thread of the sphere-side contacts keeps from step to step, and what it measured.
+#[derive(Debug, Clone, Default)]
+struct TaskScratch {
+    cands: Vec<Candidate>,
+    slot_of: Vec<u32>,
+    /// Forces of this task's contacts (and of the elastic forces, if it runs them) on each
+    /// membrane's vertices, `[m][v]`, N.
+    vertex_force: Vec<Vec<Vec3>>,
+    /// Loads of this task's spheres on each object.
+    loads: Vec<SphereLoad>,
+    stats: BoundaryStats,
+}
+
+/// One thread's share of the sphere-side contacts: the spheres `first..first + force.len()`,
+/// their triangle pairs, force and torque slots and object contact state.
+struct SphereTask<'a> {
+    first: usize,
+    pairs: &'a mut [TrianglePair],
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    object_history: &'a mut [Vec3],
+    object_touching: &'a mut [bool],
+    scratch: &'a mut TaskScratch,
+    /// Whether this task also adds the membranes' spring and bending forces.
+    elastic: bool,
 }
 
 impl Boundaries {
@@ -122,6 +154,7 @@ impl Boundaries {
             triangle_offset,
             membranes,
             objects,
+            longest_edge: f64::INFINITY,
             ..Default::default()
         }
     }
@@ -196,6 +229,7 @@ impl Boundaries {
                 longest = longest.max((b - a).norm());
             }
         }
+        self.longest_edge = longest;
         let cell = longest.max(margin).max(1e-9);
         let key = |x: &Vec3| -> [i64; 3] {
             [
@@ -296,9 +330,19 @@ impl Boundaries {
         }
     }
 
-    /// Steps 1-4: zeroes the vertex forces and object loads, evaluates every sphere-triangle,
-    /// sphere-object and object-triangle contact (adding the sphere forces to `force`/`torque`),
-    /// then the springs, hinges and pressure loads, and tracks self-intersection.
+    /// Steps 1-4: evaluates every sphere-triangle, sphere-object and object-triangle contact
+    /// (adding the sphere forces to `force`/`torque`), then the springs, hinges and pressure
+    /// loads, and tracks self-intersection.
+    ///
+    /// The sphere-side contacts run on the `team`: the spheres are split into one contiguous
+    /// range per thread, balanced by their triangle pairs. Each thread writes only its own
+    /// spheres' slots and pair state, and the vertex forces into a buffer of its own; the buffers
+    /// are summed in thread order, so the result is deterministic for a given thread count. With
+    /// more than one thread the last also adds the springs and hinges (into its buffer), which
+    /// take about as long as 960 pairs in the level-3 bag (`Membrane::elastic_work`). On
+    /// one thread the sums run in the order of the sequential algorithm (contacts, object,
+    /// springs, hinges, pressure), so its results do not depend on this split.
+    #[allow(clippy::too_many_arguments)]
     pub fn compute_forces(
         &mut self,
         s: &SphereView,
@@ -307,14 +351,71 @@ impl Boundaries {
         table: &ContactTable,
         dt: f64,
         step: u64,
+        team: &Team,
     ) -> BoundaryStats {
-        let mut stats = BoundaryStats::default();
-        for m in &mut self.membranes {
-            m.force.fill(Vec3::zeros());
+        let n = s.position.len();
+        let n_tasks = team.size().max(1);
+        let elastic_on_team = n_tasks > 1;
+        let bounds = self.split_spheres(n, n_tasks, elastic_on_team);
+        let n_obj = self.objects.len();
+        self.tasks.resize_with(n_tasks, TaskScratch::default);
+        let mut work = Vec::with_capacity(n_tasks);
+        let (mut pairs, mut f, mut t): (&mut [TrianglePair], &mut [Vec3], &mut [Vec3]) =
+            (&mut self.pairs, force, torque);
+        let mut oh: &mut [Vec3] = &mut self.object_history;
+        let mut ot: &mut [bool] = &mut self.object_touching;
+        for (k, scratch) in self.tasks.iter_mut().enumerate() {
+            scratch
+                .vertex_force
+                .resize_with(self.membranes.len(), Vec::new);
+            for (buf, m) in scratch.vertex_force.iter_mut().zip(&self.membranes) {
+                buf.clear();
+                buf.resize(m.position.len(), Vec3::zeros());
+            }
+            scratch.loads.clear();
+            scratch.loads.resize(n_obj, SphereLoad::default());
+            scratch.stats = BoundaryStats::default();
+            let (lo, hi) = (bounds[k], bounds[k + 1]);
+            let in_range = pairs.partition_point(|p| (p.particle as usize) < hi);
+            work.push(SphereTask {
+                first: lo,
+                pairs: split_front(&mut pairs, in_range),
+                force: split_front(&mut f, hi - lo),
+                torque: split_front(&mut t, hi - lo),
+                object_history: split_front(&mut oh, (hi - lo) * n_obj),
+                object_touching: split_front(&mut ot, (hi - lo) * n_obj),
+                scratch,
+                elastic: elastic_on_team && k == n_tasks - 1,
+            });
         }
-        self.loads.fill(SphereLoad::default());
-        self.sphere_triangle_contacts(s, force, torque, table, dt, &mut stats);
-        self.sphere_object_contacts(s, force, torque, table, dt, &mut stats);
+        let (membranes, objects) = (&self.membranes, &self.objects);
+        team.map(work, &|task: SphereTask| {
+            task.run(s, membranes, objects, table, dt)
+        });
+
+        // Sums in thread order: the first buffer becomes the vertex forces as it is.
+        let mut stats = BoundaryStats::default();
+        let (first, rest) = self.tasks.split_at_mut(1);
+        for (mi, m) in self.membranes.iter_mut().enumerate() {
+            std::mem::swap(&mut m.force, &mut first[0].vertex_force[mi]);
+            for task in rest.iter() {
+                for (f, g) in m.force.iter_mut().zip(&task.vertex_force[mi]) {
+                    *f += *g;
+                }
+            }
+        }
+        self.loads.copy_from_slice(&first[0].loads);
+        for task in self.tasks.iter() {
+            stats.merge(&task.stats);
+        }
+        for task in &self.tasks[1..] {
+            for (load, part) in self.loads.iter_mut().zip(&task.loads) {
+                load.force += part.force;
+                load.torque += part.torque;
+                load.normal_force_sum += part.normal_force_sum;
+                load.contacts += part.contacts;
+            }
+        }
         self.object_triangle_contacts(table, dt, &mut stats);
         for (mi, m) in self.membranes.iter_mut().enumerate() {
             if m.seal_object_contacts {
@@ -323,7 +424,13 @@ impl Boundaries {
                     m.sealed[t] = self.object_triangle_touching.iter().any(|o| o[base + t]);
                 }
             }
-            m.add_internal_forces();
+            if elastic_on_team {
+                let mut force = std::mem::take(&mut m.force);
+                m.add_pressure_forces(&mut force);
+                m.force = force;
+            } else {
+                m.add_internal_forces();
+            }
         }
         for (k, m) in self.membranes.iter_mut().enumerate() {
             m.track_self_intersection(step, k);
@@ -331,140 +438,30 @@ impl Boundaries {
         stats
     }
 
-    fn sphere_triangle_contacts(
-        &mut self,
-        s: &SphereView,
-        force: &mut [Vec3],
-        torque: &mut [Vec3],
-        table: &ContactTable,
-        dt: f64,
-        stats: &mut BoundaryStats,
-    ) {
-        let mut start = 0;
-        let mut cands = std::mem::take(&mut self.scratch);
-        let mut slot_of = std::mem::take(&mut self.slot_of);
-        while start < self.pairs.len() {
-            let (pi, mi) = (self.pairs[start].particle, self.pairs[start].membrane);
-            let mut end = start;
-            while end < self.pairs.len()
-                && self.pairs[end].particle == pi
-                && self.pairs[end].membrane == mi
-            {
-                end += 1;
-            }
-            let i = pi as usize;
-            let m = &mut self.membranes[mi as usize];
-            let (xi, ri) = (s.position[i], s.radius[i]);
-            cands.clear();
-            for (slot, p) in self.pairs[start..end].iter().enumerate() {
-                let [a, b, c] = m.corners(p.triangle as usize);
-                let cp = closest_point(&xi, &a, &b, &c);
-                let distance = (cp.point - xi).norm();
-                cands.push(Candidate {
-                    slot: start + slot,
-                    triangle: p.triangle,
-                    cp,
-                    distance,
-                    active: distance < ri,
-                });
-            }
-            for cand in cands.iter().filter(|c| c.active) {
-                let ratio = (ri - cand.distance) / ri;
-                if ratio > stats.max_ratio {
-                    stats.max_ratio = ratio;
-                    stats.max_ratio_particle = i;
-                }
-            }
-            select_contacts(&mut cands, m, &mut slot_of);
-            let c = *table.get(s.material[i], m.material);
-            for cand in cands.iter() {
-                let pair = &mut self.pairs[cand.slot];
-                if !cand.active {
-                    pair.touching = false;
-                    continue;
-                }
-                if !pair.touching {
-                    pair.history = Vec3::zeros();
-                    pair.touching = true;
-                }
-                let tri = m.triangles[cand.triangle as usize];
-                let w = cand.cp.weights;
-                let n = (cand.cp.point - xi) / cand.distance;
-                let (v_tri, inv_m_tri) = m.point_motion(tri, &w);
-                let rel = v_tri - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
-                let overlap = ri - cand.distance;
-                let geom = ContactGeometry {
-                    overlap,
-                    normal: n,
-                    reduced_radius: ri,
-                    reduced_mass: 1.0 / (s.inv_mass[i] + inv_m_tri),
-                    relative_velocity: rel,
-                };
-                let cf = hertz_mindlin(&c, &geom, &mut pair.history, dt);
-                force[i] += cf.force_on_i;
-                torque[i] += n.cross(&cf.tangential_on_i) * ri;
-                spread(&-cf.force_on_i, &w, tri, &mut m.force);
-                stats.membrane_contacts += 1;
-            }
-            start = end;
+    /// Bounds `b_0 = 0 <= b_1 <= ... <= b_tasks = n` of the sphere ranges of the threads:
+    /// each range holds the whole pair list of its spheres, and the ranges hold about equal
+    /// work, counted in pairs, the last thread's elastic forces included if `elastic`.
+    fn split_spheres(&self, n: usize, tasks: usize, elastic: bool) -> Vec<usize> {
+        let pairs = self.pairs.len();
+        let extra = if elastic {
+            self.membranes.iter().map(Membrane::elastic_work).sum()
+        } else {
+            0
+        };
+        let total = pairs + extra;
+        let mut bounds = Vec::with_capacity(tasks + 1);
+        bounds.push(0);
+        for k in 1..tasks {
+            let target = (k * total).div_ceil(tasks);
+            let b = if target < pairs {
+                self.pairs[target].particle as usize
+            } else {
+                n
+            };
+            bounds.push(b.max(*bounds.last().expect("b_0")));
         }
-        self.scratch = cands;
-        self.slot_of = slot_of;
-    }
-
-    fn sphere_object_contacts(
-        &mut self,
-        s: &SphereView,
-        force: &mut [Vec3],
-        torque: &mut [Vec3],
-        table: &ContactTable,
-        dt: f64,
-        stats: &mut BoundaryStats,
-    ) {
-        let n_obj = self.objects.len();
-        for (o, obj) in self.objects.iter().enumerate() {
-            let load = &mut self.loads[o];
-            for i in 0..s.position.len() {
-                let d = obj.center - s.position[i];
-                let (ri, big_r) = (s.radius[i], obj.radius);
-                let rs = ri + big_r;
-                let slot = i * n_obj + o;
-                let dist2 = d.norm_squared();
-                if dist2 >= rs * rs {
-                    self.object_touching[slot] = false;
-                    continue;
-                }
-                if !self.object_touching[slot] {
-                    self.object_history[slot] = Vec3::zeros();
-                    self.object_touching[slot] = true;
-                }
-                let dist = dist2.sqrt();
-                let n = d / dist;
-                let overlap = rs - dist;
-                let rel = obj.velocity - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
-                let geom = ContactGeometry {
-                    overlap,
-                    normal: n,
-                    reduced_radius: ri * big_r / rs,
-                    reduced_mass: 1.0 / s.inv_mass[i],
-                    relative_velocity: rel,
-                };
-                let c = table.get(s.material[i], obj.material);
-                let cf = hertz_mindlin(c, &geom, &mut self.object_history[slot], dt);
-                force[i] += cf.force_on_i;
-                torque[i] += n.cross(&cf.tangential_on_i) * ri;
-                load.force -= cf.force_on_i;
-                load.torque += n.cross(&cf.tangential_on_i) * big_r;
-                load.normal_force_sum += cf.normal_force.max(0.0);
-                load.contacts += 1;
-                stats.object_contacts += 1;
-                let ratio = overlap / ri.min(big_r);
-                if ratio > stats.max_ratio {
-                    stats.max_ratio = ratio;
-                    stats.max_ratio_particle = i;
-                }
-            }
-        }
+        bounds.push(n);
+        bounds
     }
 
     fn object_triangle_contacts(
@@ -482,7 +479,16 @@ impl Boundaries {
                 let history = &mut self.object_triangle_history[o][base..];
                 let touching = &mut self.object_triangle_touching[o][base..];
                 cands.clear();
+                // No point of a triangle is farther from its first corner than its longest
+                // edge, which is at most the longest at the last build plus twice the vertices'
+                // motion since.
+                let far = obj.radius + self.longest_edge + 2.0 * self.vertex_bound;
                 for t in 0..m.triangles.len() {
+                    let first = m.position[m.triangles[t][0] as usize];
+                    if (first - obj.center).norm_squared() > far * far {
+                        touching[t] = false;
+                        continue;
+                    }
                     let [a, b, c] = m.corners(t);
                     // Cheap rejection: a triangle wholly farther than the radius.
                     let reach =
@@ -562,6 +568,211 @@ impl Boundaries {
     }
 }
 
+impl BoundaryStats {
+    /// Adds `other`'s counts; keeps the larger overlap (the earlier one on a tie).
+    fn merge(&mut self, other: &BoundaryStats) {
+        self.membrane_contacts += other.membrane_contacts;
+        self.object_contacts += other.object_contacts;
+        if other.max_ratio > self.max_ratio {
+            self.max_ratio = other.max_ratio;
+            self.max_ratio_particle = other.max_ratio_particle;
+        }
+    }
+}
+
+impl SphereTask<'_> {
+    fn run(
+        self,
+        s: &SphereView,
+        membranes: &[Membrane],
+        objects: &[KinematicSphere],
+        table: &ContactTable,
+        dt: f64,
+    ) {
+        let SphereTask {
+            first,
+            pairs,
+            force,
+            torque,
+            object_history,
+            object_touching,
+            scratch,
+            elastic,
+        } = self;
+        sphere_triangle_contacts(
+            s, membranes, first, pairs, force, torque, scratch, table, dt,
+        );
+        sphere_object_contacts(
+            s,
+            objects,
+            first,
+            force,
+            torque,
+            object_history,
+            object_touching,
+            scratch,
+            table,
+            dt,
+        );
+        if elastic {
+            for (m, buf) in membranes.iter().zip(scratch.vertex_force.iter_mut()) {
+                m.add_elastic_forces(buf);
+            }
+        }
+    }
+}
+
+/// The sphere-triangle contacts of `pairs` (sorted by sphere, then membrane, then triangle;
+/// every sphere in `first..first + force.len()`): forces on the spheres into `force`/`torque`
+/// (indexed from `first`), on the vertices into the task's buffers.
+#[allow(clippy::too_many_arguments)]
+fn sphere_triangle_contacts(
+    s: &SphereView,
+    membranes: &[Membrane],
+    first: usize,
+    pairs: &mut [TrianglePair],
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+    scratch: &mut TaskScratch,
+    table: &ContactTable,
+    dt: f64,
+) {
+    let TaskScratch {
+        cands,
+        slot_of,
+        vertex_force,
+        stats,
+        ..
+    } = scratch;
+    let mut start = 0;
+    while start < pairs.len() {
+        let (pi, mi) = (pairs[start].particle, pairs[start].membrane);
+        let mut end = start;
+        while end < pairs.len() && pairs[end].particle == pi && pairs[end].membrane == mi {
+            end += 1;
+        }
+        let i = pi as usize;
+        let m = &membranes[mi as usize];
+        let vertex_force = &mut vertex_force[mi as usize];
+        let (xi, ri) = (s.position[i], s.radius[i]);
+        cands.clear();
+        for (slot, p) in pairs[start..end].iter().enumerate() {
+            let [a, b, c] = m.corners(p.triangle as usize);
+            let cp = closest_point(&xi, &a, &b, &c);
+            let distance = (cp.point - xi).norm();
+            cands.push(Candidate {
+                slot: start + slot,
+                triangle: p.triangle,
+                cp,
+                distance,
+                active: distance < ri,
+            });
+        }
+        for cand in cands.iter().filter(|c| c.active) {
+            let ratio = (ri - cand.distance) / ri;
+            if ratio > stats.max_ratio {
+                stats.max_ratio = ratio;
+                stats.max_ratio_particle = i;
+            }
+        }
+        select_contacts(cands, m, slot_of);
+        let c = *table.get(s.material[i], m.material);
+        for cand in cands.iter() {
+            let pair = &mut pairs[cand.slot];
+            if !cand.active {
+                pair.touching = false;
+                continue;
+            }
+            if !pair.touching {
+                pair.history = Vec3::zeros();
+                pair.touching = true;
+            }
+            let tri = m.triangles[cand.triangle as usize];
+            let w = cand.cp.weights;
+            let n = (cand.cp.point - xi) / cand.distance;
+            let (v_tri, inv_m_tri) = m.point_motion(tri, &w);
+            let rel = v_tri - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
+            let overlap = ri - cand.distance;
+            let geom = ContactGeometry {
+                overlap,
+                normal: n,
+                reduced_radius: ri,
+                reduced_mass: 1.0 / (s.inv_mass[i] + inv_m_tri),
+                relative_velocity: rel,
+            };
+            let cf = hertz_mindlin(&c, &geom, &mut pair.history, dt);
+            force[i - first] += cf.force_on_i;
+            torque[i - first] += n.cross(&cf.tangential_on_i) * ri;
+            spread(&-cf.force_on_i, &w, tri, vertex_force);
+            stats.membrane_contacts += 1;
+        }
+        start = end;
+    }
+}
+
+/// The contacts of the spheres `first..first + force.len()` with the kinematic spheres: forces
+/// into `force`/`torque` (indexed from `first`), loads into the task's.
+#[allow(clippy::too_many_arguments)]
+fn sphere_object_contacts(
+    s: &SphereView,
+    objects: &[KinematicSphere],
+    first: usize,
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+    history: &mut [Vec3],
+    touching: &mut [bool],
+    scratch: &mut TaskScratch,
+    table: &ContactTable,
+    dt: f64,
+) {
+    let n_obj = objects.len();
+    let stats = &mut scratch.stats;
+    for (o, obj) in objects.iter().enumerate() {
+        let load = &mut scratch.loads[o];
+        for k in 0..force.len() {
+            let i = first + k;
+            let d = obj.center - s.position[i];
+            let (ri, big_r) = (s.radius[i], obj.radius);
+            let rs = ri + big_r;
+            let slot = k * n_obj + o;
+            let dist2 = d.norm_squared();
+            if dist2 >= rs * rs {
+                touching[slot] = false;
+                continue;
+            }
+            if !touching[slot] {
+                history[slot] = Vec3::zeros();
+                touching[slot] = true;
+            }
+            let dist = dist2.sqrt();
+            let n = d / dist;
+            let overlap = rs - dist;
+            let rel = obj.velocity - s.velocity[i] - (s.angular_velocity[i] * ri).cross(&n);
+            let geom = ContactGeometry {
+                overlap,
+                normal: n,
+                reduced_radius: ri * big_r / rs,
+                reduced_mass: 1.0 / s.inv_mass[i],
+                relative_velocity: rel,
+            };
+            let c = table.get(s.material[i], obj.material);
+            let cf = hertz_mindlin(c, &geom, &mut history[slot], dt);
+            force[k] += cf.force_on_i;
+            torque[k] += n.cross(&cf.tangential_on_i) * ri;
+            load.force -= cf.force_on_i;
+            load.torque += n.cross(&cf.tangential_on_i) * big_r;
+            load.normal_force_sum += cf.normal_force.max(0.0);
+            load.contacts += 1;
+            stats.object_contacts += 1;
+            let ratio = overlap / ri.min(big_r);
+            if ratio > stats.max_ratio {
+                stats.max_ratio = ratio;
+                stats.max_ratio_particle = i;
+            }
+        }
+    }
+}
+
 /// `[m][t]`: the axis-aligned bounding box `(lo, hi)` of triangle `t` of membrane `m`.
 fn triangle_boxes(membranes: &[Membrane]) -> Vec<Vec<(Vec3, Vec3)>> {
     membranes
@@ -636,6 +847,85 @@ fn select_contacts(cands: &mut [Candidate], m: &Membrane, slot_of: &mut Vec<u32>
     for c in cands.iter_mut() {
         if c.active && c.distance <= 0.0 {
             c.active = false;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::membrane::{EvacuatedSide, MembraneSpec};
+
+    fn boundaries_with_pairs(particles: &[u32]) -> Boundaries {
+        let spec = MembraneSpec {
+            center: [0.0; 3],
+            radius: 0.04,
+            level: 3,
+            thickness: 3e-4,
+            youngs_modulus: 1.25e6,
+            poisson_ratio: 0.33,
+            density: 1000.0,
+            spring_damping_ratio: 0.3,
+            bending_scale: 1.0,
+            evacuated_side: EvacuatedSide::Inside,
+            material: "latex".into(),
+        };
+        let m = Membrane::new(&spec, 1, "bag").expect("membrane");
+        let mut b = Boundaries::new(vec![m], vec![], 100);
+        b.pairs = particles
+            .iter()
+            .enumerate()
+            .map(|(t, &p)| TrianglePair {
+                particle: p,
+                membrane: 0,
+                triangle: t as u32,
+                touching: false,
+                history: Vec3::zeros(),
+            })
+            .collect();
+        b
+    }
+
+    /// The sphere ranges cover every sphere once, keep each sphere's pairs together and share
+    /// the pairs (and the elastic work) about evenly.
+    #[test]
+    fn sphere_ranges_cover_all_spheres_and_balance_the_pairs() {
+        // Spheres 10..90, 30 pairs each, and a crowd of 40 more pairs on sphere 50.
+        let mut owners: Vec<u32> = (10..90).flat_map(|p| [p; 30]).collect();
+        let at = owners.iter().position(|&p| p == 50).expect("sphere 50");
+        owners.splice(at..at, [50; 40]);
+        let b = boundaries_with_pairs(&owners);
+        let elastic = b.membranes[0].elastic_work();
+        for (tasks, with_elastic) in [(1, false), (2, false), (2, true), (3, true), (8, true)] {
+            let bounds = b.split_spheres(100, tasks, with_elastic);
+            assert_eq!(bounds.len(), tasks + 1);
+            assert_eq!((bounds[0], bounds[tasks]), (0, 100));
+            assert!(bounds.windows(2).all(|w| w[0] <= w[1]), "{bounds:?}");
+            let work: Vec<usize> = bounds
+                .windows(2)
+                .enumerate()
+                .map(|(k, w)| {
+                    let pairs = owners
+                        .iter()
+                        .filter(|&&p| (w[0]..w[1]).contains(&(p as usize)))
+                        .count();
+                    pairs
+                        + if with_elastic && k == tasks - 1 {
+                            elastic
+                        } else {
+                            0
+                        }
+                })
+                .collect();
+            let total: usize = work.iter().sum();
+            println!("{tasks} tasks (elastic {with_elastic}): bounds {bounds:?}, work {work:?}");
+            assert_eq!(total, owners.len() + if with_elastic { elastic } else { 0 });
+            // Ranges split only between spheres, so a share is off by at most the largest
+            // sphere's pairs (70 on sphere 50), or holds the elastic work alone.
+            let even = total / tasks;
+            for &w in &work {
+                assert!(w <= even + 71 || w == elastic, "{work:?}");
+            }
         }
     }
 }
