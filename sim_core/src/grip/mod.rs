@@ -63,7 +63,8 @@ pub struct GripResult {
     pub signal: Vec<GripSample>,
     /// Simulated time at the end, s.
     pub end_time: f64,
-    /// DEM steps (0 at the analytic fidelity) and the step, s.
+    /// DEM steps of the whole cycle, the fill's consolidation and settling included (0 at the
+    /// analytic fidelity), and the step, s.
     pub steps: u64,
     pub time_step: f64,
     /// Granulate spheres (0 at the analytic fidelity).
@@ -76,6 +77,9 @@ pub struct GripResult {
     pub self_intersection: bool,
     /// Mean spring strain of the settled membrane (`None` at the analytic fidelity).
     pub settled_membrane_strain: Option<f64>,
+    /// Of `steps`, those of the consolidation, which has a clock of its own: `end_time` and the
+    /// phase times count from the second settling (0 at the analytic fidelity).
+    pub consolidation_steps: u64,
     /// The failure that stopped the run, if one did.
     pub failure: Option<String>,
 }
@@ -122,6 +126,7 @@ impl GripResult {
             invalid_overlap: false,
             self_intersection: false,
             settled_membrane_strain: None,
+            consolidation_steps: 0,
             failure: None,
         }
     }

@@ -519,6 +519,7 @@ impl GripperSpec {
         let mut failure = self
             .settle(&mut world, self.settle.consolidation_pressure, progress)
             .err();
+        let consolidation_steps = world.step_count();
         let mut particles = Particles::default();
         for x in &world.particles().position {
             particles.push(*x, self.particle_radius, grain.density, GRAIN);
@@ -579,6 +580,7 @@ impl GripperSpec {
             lowest,
             object_radius: self.object_radius,
             settled_membrane_strain,
+            consolidation_steps,
             jammed,
             fluidized,
             is_fluidized: false,
@@ -650,13 +652,14 @@ impl GripperSpec {
         let dt = world.time_step();
         let d = world.diagnostics();
         GripResult {
-            steps: world.step_count(),
+            steps: world.step_count() + rig.consolidation_steps,
             time_step: dt,
             particles: world.particles().len(),
             peak_overlap_ratio: d.peak_overlap_ratio,
             invalid_overlap: d.invalid_overlap.is_some(),
             self_intersection: d.self_intersection.is_some(),
             settled_membrane_strain: Some(rig.settled_membrane_strain),
+            consolidation_steps: rig.consolidation_steps,
             failure,
             ..GripResult::from_cycle(
                 Fidelity::Full,
@@ -751,6 +754,9 @@ pub struct GripperRig {
     object_radius: f64,
     /// Mean spring strain of the settled membrane before `membrane_slack` is applied.
     pub settled_membrane_strain: f64,
+    /// Steps of the consolidation, which runs in a world of its own before `world` (whose
+    /// clock and step count start at the second settling).
+    pub consolidation_steps: u64,
     /// The contact table with the grains' friction, and the one while fluidized (if the
     /// scene sets `fluidized_friction`).
     jammed: ContactTable,

@@ -209,6 +209,7 @@ pub fn print_result(r: &GripResult, wall: Wall) {
     println!("particles: {}", r.particles);
     println!("time_step_s: {:e}", r.time_step);
     println!("steps: {}", r.steps);
+    println!("consolidation_steps: {}", r.consolidation_steps);
     println!("simulated_time_s: {:.5}", r.end_time);
     println!("peak_overlap_ratio: {:.5}", r.peak_overlap_ratio);
     println!("invalid_overlap: {}", r.invalid_overlap);
