@@ -467,6 +467,9 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
         for diff in [vertex, sphere, load] {
             assert!(diff <= 1e-12 * scale, "{diff:.3e} against {scale:.3e}");
         }
+        // The threads sum the vertex forces in another order: the split did run (the bag's
+        // 865 pairs + 960 of spring work are above `PARALLEL_MIN_WORK`).
+        assert!(vertex > 0.0, "the contacts ran on one thread");
     }
     let state = |threads: usize| {
         let mut w = build(threads);

@@ -32,6 +32,15 @@ use super::super::Vec3;
 use crate::membrane::triangle::{closest_point, spread, ClosestPoint, Feature};
 use crate::membrane::{side_if_above, Membrane, TrackedPair};
 
+/// Least boundary work (candidate pairs + [`Membrane::elastic_work`]) for which the sphere-side
+/// contacts run on the thread team; below it they run on the calling thread, as on one thread.
+/// A third fork-join per step costs more than it saves when the threads share their cores with
+/// other work: `jamgrip grip --fidelity medium --threads 2` with one core busy took 198 s with
+/// the split against 104-114 s without, while alone it took 25.7 s against 30.7 s. The full
+/// level-3 bag (about 3600 pairs + 960) is above the bound, the medium recipe (about 830 pairs
+/// + 240) below.
+const PARALLEL_MIN_WORK: usize = 1500;
+
 /// A candidate sphere-triangle pair with its contact history.
 #[derive(Debug, Clone, Copy)]
 struct TrianglePair {
@@ -354,7 +363,11 @@ impl Boundaries {
         team: &Team,
     ) -> BoundaryStats {
         let n = s.position.len();
-        let n_tasks = team.size().max(1);
+        let n_tasks = if self.pairs.len() + self.elastic_work() >= PARALLEL_MIN_WORK {
+            team.size().max(1)
+        } else {
+            1
+        };
         let elastic_on_team = n_tasks > 1;
         let bounds = self.split_spheres(n, n_tasks, elastic_on_team);
         let n_obj = self.objects.len();
@@ -438,16 +451,17 @@ impl Boundaries {
         stats
     }
 
+    /// The membranes' spring and hinge work in candidate pairs ([`Membrane::elastic_work`]).
+    fn elastic_work(&self) -> usize {
+        self.membranes.iter().map(Membrane::elastic_work).sum()
+    }
+
     /// Bounds `b_0 = 0 <= b_1 <= ... <= b_tasks = n` of the sphere ranges of the threads:
     /// each range holds the whole pair list of its spheres, and the ranges hold about equal
     /// work, counted in pairs, the last thread's elastic forces included if `elastic`.
     fn split_spheres(&self, n: usize, tasks: usize, elastic: bool) -> Vec<usize> {
         let pairs = self.pairs.len();
-        let extra = if elastic {
-            self.membranes.iter().map(Membrane::elastic_work).sum()
-        } else {
-            0
-        };
+        let extra = if elastic { self.elastic_work() } else { 0 };
         let total = pairs + extra;
         let mut bounds = Vec::with_capacity(tasks + 1);
         bounds.push(0);
