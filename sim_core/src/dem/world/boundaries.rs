@@ -418,10 +418,9 @@ impl Boundaries {
             }
         }
         self.loads.copy_from_slice(&first[0].loads);
-        for task in self.tasks.iter() {
+        stats.merge(&first[0].stats);
+        for task in rest.iter() {
             stats.merge(&task.stats);
-        }
-        for task in &self.tasks[1..] {
             for (load, part) in self.loads.iter_mut().zip(&task.loads) {
                 load.force += part.force;
                 load.torque += part.torque;
