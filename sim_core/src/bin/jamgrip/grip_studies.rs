@@ -1,11 +1,17 @@
 //! Grip studies (paper Figs. 2, 3 and 10): one cycle, the force signal, repeatability and the
 //! holding force against the particle modulus. Each study writes `data.csv` and `plot.png`.
+//!
+//! A study's cycles are independent, so a [`Runner`] runs `jobs` of them at once, each on
+//! `threads` worker threads, and keeps the packings (minutes each at full fidelity) in a
+//! directory if given, so a study re-run or a `jamgrip grip --packing` run shares them.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{LazyLock, Mutex};
 use std::time::Instant;
 
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 
 use crate::packing_file;
@@ -14,14 +20,141 @@ use sim_core::scene::{GripperSpec, Packing};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
+/// Every progress bar of the process, so the bars of concurrent cycles stack.
+static BARS: LazyLock<MultiProgress> = LazyLock::new(MultiProgress::new);
+
 /// A bar over simulated time (microseconds), the message naming the run and phase.
 fn time_bar(total_s: f64) -> ProgressBar {
-    let bar = ProgressBar::new((total_s * 1e6) as u64);
+    let bar = BARS.add(ProgressBar::new((total_s * 1e6) as u64));
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {percent}% {msg} [{elapsed_precise}]")
             .expect("valid template"),
     );
     bar
+}
+
+/// Prints a line to stdout without tearing the progress bars of concurrent cycles.
+fn say(line: &str) {
+    BARS.suspend(|| println!("{line}"));
+}
+
+/// How a study runs its cycles.
+#[derive(Debug, Clone)]
+pub struct Runner {
+    /// Worker threads of each cycle.
+    pub threads: usize,
+    /// Cycles at once (each with `threads` workers); 2 jobs of 1 thread use two cores better
+    /// than one job of 2 threads, which pays a fork-join per step.
+    pub jobs: usize,
+    /// Read each packing from this directory if it is there, else pack and write it there
+    /// (named by [`packing_file::file_name`]).
+    pub packing_dir: Option<PathBuf>,
+}
+
+impl Runner {
+    /// Refuses `jobs` or `threads` of 0 and a packing directory that cannot be created.
+    pub fn new(threads: usize, jobs: usize, packing_dir: Option<PathBuf>) -> Result<Self, String> {
+        if threads == 0 {
+            return Err("--threads must be at least 1 (got 0)".into());
+        }
+        if jobs == 0 {
+            return Err("--jobs must be at least 1 (got 0)".into());
+        }
+        if let Some(dir) = &packing_dir {
+            std::fs::create_dir_all(dir)
+                .map_err(|e| format!("--packing-dir {}: cannot create it: {e}", dir.display()))?;
+        }
+        Ok(Self {
+            threads,
+            jobs,
+            packing_dir,
+        })
+    }
+
+    /// The packing of `spec` (a spec at its fidelity): from the packing directory, else made.
+    fn pack(&self, spec: &GripperSpec) -> Result<Packing, String> {
+        match &self.packing_dir {
+            Some(dir) => packing_file::load_or_pack(spec, &dir.join(packing_file::file_name(spec)))
+                .map_err(|e| e.to_string()),
+            None => spec.pack().map_err(|e| e.to_string()),
+        }
+    }
+
+    /// The packings of `specs` at `fidelity`, one per distinct key (soft and rigid runs of one
+    /// seed pack once), with the wall time each took (0 s when shared); none at the analytic
+    /// fidelity.
+    fn packings(
+        &self,
+        specs: &[&GripperSpec],
+        fidelity: Fidelity,
+    ) -> Result<Vec<(Option<Packing>, f64)>, String> {
+        let mut made: Vec<(String, Packing)> = Vec::new();
+        let mut out = Vec::new();
+        for spec in specs {
+            if fidelity == Fidelity::Analytic {
+                out.push((None, 0.0));
+                continue;
+            }
+            let at = spec.at_fidelity(fidelity);
+            let key = packing_file::key(&at);
+            if let Some((_, p)) = made.iter().find(|(k, _)| *k == key) {
+                out.push((Some(p.clone()), 0.0));
+                continue;
+            }
+            let t0 = Instant::now();
+            let p = self.pack(&at)?;
+            out.push((Some(p.clone()), t0.elapsed().as_secs_f64()));
+            made.push((key, p));
+        }
+        Ok(out)
+    }
+
+    /// Runs `task(k)` for k in 0..n, `jobs` at a time, and returns the results in k order.
+    /// After each task `done` sees the results so far (None where not finished), so a study
+    /// can write its CSV as it goes. The first error stops the tasks not yet started and is
+    /// returned once the running ones end.
+    fn run_all<T: Send>(
+        &self,
+        n: usize,
+        task: impl Fn(usize) -> Result<T, String> + Sync,
+        done: impl FnMut(&[Option<T>]) + Send,
+    ) -> Result<Vec<T>, String> {
+        let next = AtomicUsize::new(0);
+        let failed = AtomicBool::new(false);
+        let state = Mutex::new((
+            (0..n).map(|_| None).collect::<Vec<Option<T>>>(),
+            None::<String>,
+            done,
+        ));
+        std::thread::scope(|s| {
+            for _ in 0..self.jobs.min(n.max(1)) {
+                s.spawn(|| loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= n || failed.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let result = task(k);
+                    let mut guard = state.lock().unwrap_or_else(|p| p.into_inner());
+                    let (results, error, done) = &mut *guard;
+                    match result {
+                        Ok(t) => {
+                            results[k] = Some(t);
+                            done(results);
+                        }
+                        Err(e) => {
+                            failed.store(true, Ordering::SeqCst);
+                            error.get_or_insert(e);
+                        }
+                    }
+                });
+            }
+        });
+        let (results, error, _) = state.into_inner().unwrap_or_else(|p| p.into_inner());
+        match error {
+            Some(e) => Err(e),
+            None => Ok(results.into_iter().flatten().collect()),
+        }
+    }
 }
 
 /// Wall times of one cycle, s: the packing (0 at the analytic fidelity) and the cycle itself
@@ -46,17 +179,8 @@ impl Wall {
     }
 }
 
-/// Runs one cycle with a progress bar, packing first.
-pub fn run_cycle(
-    spec: &GripperSpec,
-    fidelity: Fidelity,
-    threads: usize,
-    label: &str,
-) -> Result<(GripResult, Wall), Box<dyn std::error::Error>> {
-    run_cycle_from(spec, fidelity, threads, label, None)
-}
-
-/// [`run_cycle`] from a packing made by `spec.at_fidelity(fidelity).pack()` if given.
+/// Runs one cycle with a progress bar, from `packing` (made by
+/// `spec.at_fidelity(fidelity).pack()`) if given, else packing first.
 pub fn run_cycle_from(
     spec: &GripperSpec,
     fidelity: Fidelity,
@@ -123,48 +247,6 @@ pub fn run_cycle_from(
             process: t2.elapsed().as_secs_f64(),
         },
     ))
-}
-
-/// The last packing made, reused while the geometry and seed agree (a packing depends on
-/// nothing else), so soft and rigid runs of one seed pack once.
-#[derive(Default)]
-pub struct PackingCache {
-    last: Option<(String, Packing)>,
-}
-
-impl PackingCache {
-    /// [`run_cycle`] through the cache; the wall time's packing part is 0 when reused.
-    pub fn cycle(
-        &mut self,
-        spec: &GripperSpec,
-        fidelity: Fidelity,
-        threads: usize,
-        label: &str,
-    ) -> Result<(GripResult, Wall), Box<dyn std::error::Error>> {
-        if fidelity == Fidelity::Analytic {
-            return run_cycle(spec, fidelity, threads, label);
-        }
-        let at = spec.at_fidelity(fidelity);
-        let key = format!(
-            "{:?}",
-            (
-                at.seed,
-                at.particle_radius,
-                at.bag_radius,
-                at.membrane.level,
-                at.fill_fraction
-            )
-        );
-        let t0 = Instant::now();
-        if self.last.as_ref().is_none_or(|(k, _)| *k != key) {
-            self.last = Some((key, at.pack()?));
-        }
-        let packed = t0.elapsed().as_secs_f64();
-        let packing = self.last.as_ref().map(|(_, p)| p);
-        let (r, mut wall) = run_cycle_from(spec, fidelity, threads, label, packing)?;
-        wall.packing = packed;
-        Ok((r, wall))
-    }
 }
 
 /// Prints a result, one `key: value` per line.
@@ -357,30 +439,41 @@ pub fn force_signal(
     soft: &Path,
     rigid: &Path,
     fidelity: Fidelity,
-    threads: usize,
+    runner: &Runner,
     out: &Path,
 ) -> Res {
     super::studies::create_dir(out)?;
     super::studies::register_font()?;
-    let mut runs = Vec::new();
-    let mut cache = PackingCache::default();
-    for (material, scene) in [("soft", soft), ("rigid", rigid)] {
-        let spec = GripperSpec::load(scene)?;
-        let (r, wall) = cache.cycle(&spec, fidelity, threads, material)?;
-        println!(
-            "{material}: holding {:.4} N, lifting before pull {:.4} N, continuum {:.4} N, valid {}, {} steps, packing {:.1} s, cycle {:.1} s",
-            r.holding_force,
-            r.lifting_force_before_pull,
-            r.continuum_holding_force,
-            r.valid(),
-            r.steps,
-            wall.packing,
-            wall.cycle
-        );
-        println!("{material}_packing_wall_time_s: {:.2}", wall.packing);
-        println!("{material}_cycle_wall_time_s: {:.2}", wall.cycle);
-        runs.push((material, r, wall));
-    }
+    let materials = [
+        ("soft", GripperSpec::load(soft)?),
+        ("rigid", GripperSpec::load(rigid)?),
+    ];
+    let packings = runner.packings(&[&materials[0].1, &materials[1].1], fidelity)?;
+    let runs = runner.run_all(
+        2,
+        |k| {
+            let (material, spec) = &materials[k];
+            let (r, mut wall) =
+                run_cycle_from(spec, fidelity, runner.threads, material, packings[k].0.as_ref())
+                    .map_err(|e| format!("{material}: {e}"))?;
+            wall.packing = packings[k].1;
+            say(&format!(
+                "{material}: holding {:.4} N, lifting before pull {:.4} N, continuum {:.4} N, valid {}, {} steps, packing {:.1} s, cycle {:.1} s\n\
+                 {material}_packing_wall_time_s: {:.2}\n{material}_cycle_wall_time_s: {:.2}",
+                r.holding_force,
+                r.lifting_force_before_pull,
+                r.continuum_holding_force,
+                r.valid(),
+                r.steps,
+                wall.packing,
+                wall.cycle,
+                wall.packing,
+                wall.cycle
+            ));
+            Ok((*material, r, wall))
+        },
+        |_| {},
+    )?;
     let mut csv = String::from(
         "material,time_s,force_z_n,phase,stage_position_m,pressure_difference_pa,bag_volume_m3\n",
     );
@@ -412,7 +505,8 @@ pub fn force_signal(
             "{} particles ({}, E = {:.1e} Pa): load-cell force through the grip (paper Fig. 2)",
             material,
             fidelity.name(),
-            GripperSpec::load(if *material == "soft" { soft } else { rigid })?
+            materials[usize::from(*material == "rigid")]
+                .1
                 .grain
                 .youngs_modulus
         );
@@ -424,96 +518,156 @@ pub fn force_signal(
     Ok(())
 }
 
-/// `jamgrip repeatability`: `seeds` packings each for soft and rigid (Fig. 3).
+/// One row of the repeatability study: material, seed, result, cycle wall time (s).
+type SeedRow = (&'static str, u64, GripResult, f64);
+
+/// The repeatability CSV of the rows so far.
+fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
+    let mut csv = String::from(
+        "material,seed,holding_force_n,valid,continuum_holding_force_n,lifting_force_before_pull_n,\
+         peak_immersion_force_n,released,failed,particles,steps,wall_time_s\n",
+    );
+    for (material, seed, r, wall) in rows {
+        writeln!(
+            csv,
+            "{material},{seed},{:.6},{},{:.6},{:.6},{:.6},{},{},{},{},{wall:.2}",
+            r.holding_force,
+            u8::from(r.valid()),
+            r.continuum_holding_force,
+            r.lifting_force_before_pull,
+            r.peak_immersion_force(),
+            u8::from(r.released),
+            u8::from(r.failure.is_some()),
+            r.particles,
+            r.steps
+        )?;
+    }
+    Ok(csv)
+}
+
+/// `jamgrip repeatability`: `seeds` packings each for soft and rigid (Fig. 3). Seeds run
+/// `runner.jobs` at a time; `data.csv` is rewritten as each seed finishes, so a stopped study
+/// keeps its finished seeds.
 pub fn repeatability(
     soft: &Path,
     rigid: &Path,
     fidelity: Fidelity,
     seeds: u64,
-    threads: usize,
+    runner: &Runner,
     out: &Path,
 ) -> Res {
     if seeds < 2 {
-        return Err("--seeds must be at least 2".into());
+        return Err(format!("--seeds must be at least 2 (got {seeds})").into());
     }
     super::studies::create_dir(out)?;
     super::studies::register_font()?;
+    let (soft_spec, rigid_spec) = (GripperSpec::load(soft)?, GripperSpec::load(rigid)?);
     let started = Instant::now();
-    let mut rows: Vec<(&str, u64, GripResult, f64)> = Vec::new();
-    let mut cache = PackingCache::default();
-    for seed in 1..=seeds {
-        for (material, scene) in [("soft", soft), ("rigid", rigid)] {
-            let mut spec = GripperSpec::load(scene)?;
-            spec.seed = seed;
-            let label = format!("{material} seed {seed}");
-            let (r, wall) = cache.cycle(&spec, fidelity, threads, &label)?;
-            println!(
-                "{material} seed {seed}: holding {:.4} N, valid {}, packing {:.1} s, cycle {:.1} s",
-                r.holding_force,
-                r.valid(),
-                wall.packing,
-                wall.cycle
-            );
-            rows.push((material, seed, r, wall.cycle));
-        }
-    }
-    let mut csv = String::from(
-        "material,seed,holding_force_n,valid,continuum_holding_force_n,lifting_force_before_pull_n,\
-         particles,steps,wall_time_s\n",
-    );
-    for (material, seed, r, wall) in &rows {
-        writeln!(
-            csv,
-            "{material},{seed},{:.6},{},{:.6},{:.6},{},{},{wall:.2}",
-            r.holding_force,
-            u8::from(r.valid()),
-            r.continuum_holding_force,
-            r.lifting_force_before_pull,
-            r.particles,
-            r.steps
-        )?;
-    }
-    std::fs::write(out.join("data.csv"), csv)?;
-    let stats = |m: &str| {
-        let f: Vec<f64> = rows
-            .iter()
-            .filter(|r| r.0 == m)
-            .map(|r| r.2.holding_force)
-            .collect();
-        let mean = f.iter().sum::<f64>() / f.len() as f64;
-        let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (f.len() - 1) as f64).sqrt();
-        (mean, sd)
-    };
-    let (ms, ss) = stats("soft");
-    let (mr, sr) = stats("rigid");
+    let csv_path = out.join("data.csv");
+    let per_seed = runner.run_all(
+        seeds as usize,
+        |k| {
+            let seed = k as u64 + 1;
+            let mut specs = [("soft", soft_spec.clone()), ("rigid", rigid_spec.clone())];
+            for (_, spec) in &mut specs {
+                spec.seed = seed;
+            }
+            let packings = runner.packings(&[&specs[0].1, &specs[1].1], fidelity)?;
+            let mut rows = Vec::new();
+            for ((material, spec), (packing, packed)) in specs.iter().zip(&packings) {
+                let label = format!("{material} seed {seed}");
+                let (r, wall) =
+                    run_cycle_from(spec, fidelity, runner.threads, &label, packing.as_ref())
+                        .map_err(|e| format!("{label}: {e}"))?;
+                say(&format!(
+                    "{label}: holding {:.4} N, lifting before pull {:.4} N, valid {}, packing {packed:.1} s, cycle {:.1} s{}",
+                    r.holding_force,
+                    r.lifting_force_before_pull,
+                    r.valid(),
+                    wall.cycle,
+                    r.failure.as_ref().map_or(String::new(), |f| format!(", failed: {f}"))
+                ));
+                rows.push((*material, seed, r, wall.cycle));
+            }
+            Ok(rows)
+        },
+        |so_far| {
+            let rows: Vec<SeedRow> = so_far.iter().flatten().flatten().cloned().collect();
+            if let Err(e) = repeatability_csv(&rows)
+                .map_err(|e| e.to_string())
+                .and_then(|csv| std::fs::write(&csv_path, csv).map_err(|e| e.to_string()))
+            {
+                say(&format!("warning: cannot write {}: {e}", csv_path.display()));
+            }
+            if let Err(e) = draw_repeatability(&out.join("plot.png"), &rows, seeds, fidelity) {
+                say(&format!("warning: cannot draw the chart: {e}"));
+            }
+        },
+    )?;
+    let rows: Vec<SeedRow> = per_seed.into_iter().flatten().collect();
+    std::fs::write(&csv_path, repeatability_csv(&rows)?)?;
+    let png = out.join("plot.png");
+    draw_repeatability(&png, &rows, seeds, fidelity)?;
+    let ((ms, ss), (mr, sr)) = (seed_stats(&rows, "soft"), seed_stats(&rows, "rigid"));
     println!("soft_mean_n: {ms:.5}");
     println!("soft_sd_n: {ss:.5}");
     println!("rigid_mean_n: {mr:.5}");
     println!("rigid_sd_n: {sr:.5}");
+    println!("ratio_of_means: {}", ratio_of_means(ms, mr));
     let continuum = rows.first().map_or(0.0, |r| r.2.continuum_holding_force);
-    let ratio = if mr > 0.0 {
-        format!("{:.4}", ms / mr)
-    } else {
-        "undefined (rigid mean 0)".to_string()
-    };
-    println!("ratio_of_means: {ratio}");
     println!("continuum_holding_force_n: {continuum:.5}");
     println!("soft_vs_experiment_14n_rel: {:+.4}", ms / 14.0 - 1.0);
     println!("study_wall_time_s: {:.1}", started.elapsed().as_secs_f64());
+    println!("csv: {}", csv_path.display());
+    println!("plot: {}", png.display());
+    Ok(())
+}
 
-    let png = out.join("plot.png");
-    let root = BitMapBackend::new(&png, (900, 620)).into_drawing_area();
+/// Mean and sample standard deviation of one material's holding forces, N (NaN for fewer
+/// than two rows).
+fn seed_stats(rows: &[SeedRow], material: &str) -> (f64, f64) {
+    let f: Vec<f64> = rows
+        .iter()
+        .filter(|r| r.0 == material)
+        .map(|r| r.2.holding_force)
+        .collect();
+    let mean = f.iter().sum::<f64>() / f.len() as f64;
+    let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (f.len() as f64 - 1.0)).sqrt();
+    (mean, sd)
+}
+
+/// The soft/rigid ratio of the means as printed, "undefined" when the rigid mean is 0.
+fn ratio_of_means(soft: f64, rigid: f64) -> String {
+    if rigid > 0.0 {
+        format!("{:.4}", soft / rigid)
+    } else {
+        "undefined (rigid mean 0)".to_string()
+    }
+}
+
+/// The Fig. 3 chart of the rows so far: one bar per material and seed, the means, Eq. 8.
+fn draw_repeatability(png: &Path, rows: &[SeedRow], seeds: u64, fidelity: Fidelity) -> Res {
+    let (ms, mr) = (seed_stats(rows, "soft").0, seed_stats(rows, "rigid").0);
+    let ratio = ratio_of_means(ms, mr);
+    let done = rows.len() / 2;
+    let root = BitMapBackend::new(png, (900, 620)).into_drawing_area();
     root.fill(&WHITE)?;
+    let continuum = rows.first().map_or(0.0, |r| r.2.continuum_holding_force);
     let top = rows
         .iter()
         .map(|r| r.2.holding_force)
         .fold(continuum, f64::max)
         .max(0.1)
         * 1.2;
+    let packings = if done as u64 == seeds {
+        format!("{seeds} packings each")
+    } else {
+        format!("{done} of {seeds} packings each")
+    };
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!(
-                "Holding force, {seeds} packings each ({}; paper Fig. 3): ratio of means {ratio}",
+                "Holding force, {packings} ({}; paper Fig. 3): ratio of means {ratio}",
                 fidelity.name()
             ),
             ("sans-serif", 20),
@@ -561,56 +715,60 @@ pub fn repeatability(
     }
     super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present()?;
-    println!("csv: {}", out.join("data.csv").display());
-    println!("plot: {}", png.display());
     Ok(())
 }
 
-/// `jamgrip holding-force-sweep`: holding force against the granulate modulus (Fig. 10).
+/// `jamgrip holding-force-sweep`: holding force against the granulate modulus (Fig. 10), all
+/// moduli from one packing, `runner.jobs` moduli at a time.
 pub fn holding_force_sweep(
     scene: &Path,
     fidelity: Fidelity,
     points: usize,
-    threads: usize,
+    runner: &Runner,
     out: &Path,
 ) -> Res {
     if points < 9 {
-        return Err("--points must be at least 9".into());
+        return Err(format!("--points must be at least 9 (got {points})").into());
     }
     super::studies::create_dir(out)?;
     super::studies::register_font()?;
     let base = GripperSpec::load(scene)?.at_fidelity(fidelity);
     let started = Instant::now();
-    let packing = base.pack()?;
+    let packing = runner.pack(&base)?;
     println!(
         "packing: {} spheres, {:.1} s",
         packing.positions.len(),
         started.elapsed().as_secs_f64()
     );
-    let mut rows = Vec::new();
-    for k in 0..points {
-        let e = 10f64.powf(6.0 + 4.0 * k as f64 / (points - 1) as f64);
-        let mut spec = base.clone();
-        spec.grain.youngs_modulus = e;
-        spec.validate()?;
-        let bar = time_bar(1.0);
-        let t0 = Instant::now();
-        let mut r = spec.run(&packing, threads, &mut |t, phase| {
-            bar.set_position((t * 1e6) as u64);
-            bar.set_message(format!("E {e:.2e} {}", phase.name()));
-        })?;
-        bar.finish_and_clear();
-        r.fidelity = fidelity;
-        let wall = t0.elapsed().as_secs_f64();
-        println!(
-            "E {e:.3e} Pa: holding {:.4} N, valid {}, peak overlap {:.4}, {} steps, {wall:.1} s",
-            r.holding_force,
-            r.valid(),
-            r.peak_overlap_ratio,
-            r.steps
-        );
-        rows.push((e, r, wall));
-    }
+    let rows = runner.run_all(
+        points,
+        |k| {
+            let e = 10f64.powf(6.0 + 4.0 * k as f64 / (points - 1) as f64);
+            let mut spec = base.clone();
+            spec.grain.youngs_modulus = e;
+            spec.validate().map_err(|err| err.to_string())?;
+            let bar = time_bar(1.0);
+            let t0 = Instant::now();
+            let mut r = spec
+                .run(&packing, runner.threads, &mut |t, phase| {
+                    bar.set_position((t * 1e6) as u64);
+                    bar.set_message(format!("E {e:.2e} {}", phase.name()));
+                })
+                .map_err(|err| format!("E {e:.3e} Pa: {err}"))?;
+            bar.finish_and_clear();
+            r.fidelity = fidelity;
+            let wall = t0.elapsed().as_secs_f64();
+            say(&format!(
+                "E {e:.3e} Pa: holding {:.4} N, valid {}, peak overlap {:.4}, {} steps, {wall:.1} s",
+                r.holding_force,
+                r.valid(),
+                r.peak_overlap_ratio,
+                r.steps
+            ));
+            Ok((e, r, wall))
+        },
+        |_| {},
+    )?;
     let valid: Vec<(f64, f64)> = rows
         .iter()
         .filter(|r| r.1.valid())
@@ -735,4 +893,71 @@ pub fn holding_force_sweep(
     println!("csv: {}", out.join("data.csv").display());
     println!("plot: {}", png.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn the_runner_keeps_task_order_runs_jobs_at_once_and_stops_at_the_first_error() {
+        let runner = Runner::new(1, 3, None).unwrap();
+        let (running, most) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        let mut seen = Vec::new();
+        let out = runner
+            .run_all(
+                7,
+                |k| {
+                    let now = running.fetch_add(1, Ordering::SeqCst) + 1;
+                    most.fetch_max(now, Ordering::SeqCst);
+                    // Later tasks finish first, so the order must come from k, not the clock.
+                    std::thread::sleep(Duration::from_millis(200 - 20 * k as u64));
+                    running.fetch_sub(1, Ordering::SeqCst);
+                    Ok(k * 10)
+                },
+                |so_far| seen.push(so_far.iter().filter(|r| r.is_some()).count()),
+            )
+            .unwrap();
+        let most = most.load(Ordering::SeqCst);
+        println!("results {out:?}, at most {most} at once, finished counts {seen:?}");
+        assert_eq!(out, vec![0, 10, 20, 30, 40, 50, 60]);
+        assert_eq!(most, 3, "3 jobs should run 3 tasks at once");
+        assert_eq!(seen, vec![1, 2, 3, 4, 5, 6, 7]);
+
+        let started = AtomicUsize::new(0);
+        let serial = Runner::new(1, 1, None).unwrap();
+        let e = serial
+            .run_all(
+                5,
+                |k| {
+                    started.fetch_add(1, Ordering::SeqCst);
+                    if k == 1 {
+                        Err("task 1 failed".to_string())
+                    } else {
+                        Ok(k)
+                    }
+                },
+                |_| {},
+            )
+            .unwrap_err();
+        println!(
+            "error {e:?}, {} tasks started",
+            started.load(Ordering::SeqCst)
+        );
+        assert_eq!(e, "task 1 failed");
+        assert_eq!(
+            started.load(Ordering::SeqCst),
+            2,
+            "no task starts after an error"
+        );
+        assert_eq!(
+            Runner::new(1, 0, None).unwrap_err(),
+            "--jobs must be at least 1 (got 0)"
+        );
+        assert_eq!(
+            Runner::new(0, 1, None).unwrap_err(),
+            "--threads must be at least 1 (got 0)"
+        );
+    }
 }

@@ -203,6 +203,15 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "results/force-signal")]
         out: PathBuf,
+        /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
+        /// better than 1 job of 2 threads).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Keep the packings here: each is read if its file exists, else packed and written
+        /// (packing_seed<S>_r<..>_bag<..>_level<L>_fill<F>.csv; the grip command's --packing
+        /// reads the same files).
+        #[arg(long)]
+        packing_dir: Option<PathBuf>,
     },
     /// Holding forces of independent packings (seeds 1..=N) for soft and rigid particles, their
     /// means and the ratio of the means (paper Fig. 3): CSV and PNG in --out.
@@ -222,6 +231,15 @@ enum Command {
         threads: usize,
         #[arg(long, default_value = "results/repeatability")]
         out: PathBuf,
+        /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
+        /// better than 1 job of 2 threads).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Keep the packings here: each is read if its file exists, else packed and written
+        /// (packing_seed<S>_r<..>_bag<..>_level<L>_fill<F>.csv; the grip command's --packing
+        /// reads the same files).
+        #[arg(long)]
+        packing_dir: Option<PathBuf>,
     },
     /// Holding force against the granulate's Young's modulus, log spaced from 1e6 to 1e10 Pa,
     /// with a hyperbolic fit and the continuum value (paper Fig. 10): CSV and PNG in --out.
@@ -238,6 +256,15 @@ enum Command {
         threads: usize,
         #[arg(long, default_value = "results/holding-force-sweep")]
         out: PathBuf,
+        /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
+        /// better than 1 job of 2 threads).
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Keep the packings here: each is read if its file exists, else packed and written
+        /// (packing_seed<S>_r<..>_bag<..>_level<L>_fill<F>.csv; the grip command's --packing
+        /// reads the same files).
+        #[arg(long)]
+        packing_dir: Option<PathBuf>,
     },
     /// Speed against accuracy: every fidelity level of a scene at time steps of 0.05 to 0.8 of
     /// the critical step, wall time and the error of the headline number against `full` at the
@@ -347,8 +374,12 @@ fn main() -> ExitCode {
             fidelity,
             threads,
             out,
-        } => gripper_level(&soft, fidelity)
-            .and_then(|f| grip_studies::force_signal(&soft, &rigid, f, threads, &out)),
+            jobs,
+            packing_dir,
+        } => gripper_level(&soft, fidelity).and_then(|f| {
+            let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
+            grip_studies::force_signal(&soft, &rigid, f, &runner, &out)
+        }),
         Command::Repeatability {
             soft,
             rigid,
@@ -356,16 +387,24 @@ fn main() -> ExitCode {
             seeds,
             threads,
             out,
-        } => gripper_level(&soft, fidelity)
-            .and_then(|f| grip_studies::repeatability(&soft, &rigid, f, seeds, threads, &out)),
+            jobs,
+            packing_dir,
+        } => gripper_level(&soft, fidelity).and_then(|f| {
+            let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
+            grip_studies::repeatability(&soft, &rigid, f, seeds, &runner, &out)
+        }),
         Command::HoldingForceSweep {
             scene,
             fidelity,
             points,
             threads,
             out,
-        } => gripper_level(&scene, fidelity)
-            .and_then(|f| grip_studies::holding_force_sweep(&scene, f, points, threads, &out)),
+            jobs,
+            packing_dir,
+        } => gripper_level(&scene, fidelity).and_then(|f| {
+            let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
+            grip_studies::holding_force_sweep(&scene, f, points, &runner, &out)
+        }),
         Command::CounterpressureMap { out, resolution } => {
             studies::counterpressure_map(&out, resolution)
         }

@@ -15,7 +15,7 @@ use sim_core::scene::{GripperSpec, Packing};
 const MAGIC: &str = "# jamgrip gripper packing v1";
 
 /// What a packing depends on, as written in the file's `# key:` line.
-fn key(spec: &GripperSpec) -> String {
+pub fn key(spec: &GripperSpec) -> String {
     format!(
         "seed={} particle_radius={:?} bag_radius={:?} membrane_level={} fill_fraction={:?}",
         spec.seed, spec.particle_radius, spec.bag_radius, spec.membrane.level, spec.fill_fraction
@@ -39,6 +39,16 @@ pub fn load_or_pack(
         .map_err(|e| format!("packing file {}: cannot write it: {e}", path.display()))?;
     println!("packing: written to {}", path.display());
     Ok(packing)
+}
+
+/// The file name a study gives the packing of `spec` (a spec at its fidelity) in its packing
+/// directory: every part of the key, so packings of different seeds or geometries never share
+/// a name.
+pub fn file_name(spec: &GripperSpec) -> String {
+    format!(
+        "packing_seed{}_r{:?}_bag{:?}_level{}_fill{:?}.csv",
+        spec.seed, spec.particle_radius, spec.bag_radius, spec.membrane.level, spec.fill_fraction
+    )
 }
 
 fn write(path: &Path, key: &str, p: &Packing) -> std::io::Result<()> {
