@@ -56,6 +56,24 @@ impl AnalyticGripper {
         };
         shell.holding_force(dp, self.friction)
     }
+
+    /// Eq. 8 over a cap of half-angle `wrap` (rad, from the object's top) instead of the whole
+    /// upper hemisphere, at vacuum `dp` (Pa) with this model's counterpressure, N (positive:
+    /// held; negative: the cap presses the object out): [`crate::continuum::cap_holding_force`].
+    pub fn cap_holding_force(&self, dp: f64, wrap: f64) -> f64 {
+        let shell = HollowSphere {
+            r_in: self.object_radius,
+            r_out: self.gripper_radius,
+            youngs_modulus: 1.0,
+            poisson_ratio: self.bulk_poisson_ratio,
+        };
+        crate::continuum::cap_holding_force(
+            self.object_radius,
+            shell.counterpressure(dp),
+            self.friction,
+            wrap,
+        )
+    }
 }
 
 /// What the continuum gripper exerts on the object for a given stage state and vacuum: the
@@ -187,6 +205,7 @@ pub fn run_analytic(
 mod tests {
     use super::*;
     use crate::continuum::CRITICAL_FRICTION;
+    use std::f64::consts::FRAC_PI_2;
 
     fn gripper(friction: f64) -> AnalyticGripper {
         AnalyticGripper {
@@ -224,6 +243,26 @@ mod tests {
                 assert!(r.holding_force > 0.99 * eq8 && r.holding_force <= eq8 * (1.0 + 1e-12));
             }
         }
+    }
+
+    #[test]
+    fn cap_holding_force_is_eq_8_over_the_hemisphere_and_changes_sign_at_the_critical_wrap() {
+        let g = gripper(1.16);
+        let (hemisphere, eq8) = (g.cap_holding_force(90e3, FRAC_PI_2), g.holding_force(90e3));
+        let critical = crate::continuum::critical_wrap_angle(1.16).unwrap();
+        let (below, above) = (
+            g.cap_holding_force(90e3, critical - 1e-3),
+            g.cap_holding_force(90e3, critical + 1e-3),
+        );
+        println!(
+            "cap at 90 deg {hemisphere:.9} N, Eq. 8 {eq8:.9} N; at the critical wrap {:.3} deg \
+             -/+ 1 mrad: {below:.3e} / {above:.3e} N; 0 deg: {} N",
+            critical.to_degrees(),
+            g.cap_holding_force(90e3, 0.0)
+        );
+        assert!((hemisphere - eq8).abs() <= 1e-12 * eq8);
+        assert!(below < 0.0 && above > 0.0);
+        assert_eq!(g.cap_holding_force(90e3, 0.0), 0.0);
     }
 
     #[test]

@@ -47,6 +47,11 @@ pub struct GripResult {
     pub holding_force: f64,
     /// The continuum model's holding force (Eq. 8) for the same geometry, friction and vacuum, N.
     pub continuum_holding_force: f64,
+    /// The continuum model over the cap the membrane actually wraps when the pull starts
+    /// (Eq. 8 integrated over the cap of half-angle [`GripResult::wrap_at`]`(Phase::Pull)`,
+    /// at the full vacuum and the same counterpressure and friction), N; negative when a cap
+    /// that small presses the object out; NaN at the analytic fidelity or without a pull.
+    pub continuum_cap_holding_force: f64,
     /// Largest lifting force before the pull, N (>= 0; the gripper shrinking onto the object).
     pub lifting_force_before_pull: f64,
     /// The object was released within the pull distance.
@@ -110,6 +115,7 @@ impl GripResult {
             fidelity,
             holding_force: cycle.holding_force(),
             continuum_holding_force,
+            continuum_cap_holding_force: f64::NAN,
             lifting_force_before_pull: cycle.lifting_force_before_pull(),
             released: cycle.released(),
             phases: cycle.boundaries().to_vec(),
@@ -139,6 +145,16 @@ impl GripResult {
             && !self.invalid_overlap
             && !self.self_intersection
             && self.phases.last().is_some_and(|b| b.phase == Phase::Done)
+    }
+
+    /// The wrap angle (deg, [`GripSample::wrap_angle_deg`]) of the first sample of `phase`;
+    /// `None` if the cycle never reached it or has no wrap (the analytic fidelity).
+    pub fn wrap_at(&self, phase: Phase) -> Option<f64> {
+        self.signal
+            .iter()
+            .find(|s| s.phase == phase)
+            .map(|s| s.wrap_angle_deg)
+            .filter(|w| w.is_finite())
     }
 
     /// Start time of `phase`, s.

@@ -651,6 +651,17 @@ impl GripperSpec {
         let world = &rig.world;
         let dt = world.time_step();
         let d = world.diagnostics();
+        let mut result = GripResult::from_cycle(
+            Fidelity::Full,
+            &cycle,
+            self.analytic().holding_force(self.process.vacuum_pressure),
+            signal,
+            world.time(),
+        );
+        result.continuum_cap_holding_force = result.wrap_at(Phase::Pull).map_or(f64::NAN, |w| {
+            self.analytic()
+                .cap_holding_force(self.process.vacuum_pressure, w.to_radians())
+        });
         GripResult {
             steps: world.step_count() + rig.consolidation_steps,
             time_step: dt,
@@ -661,13 +672,7 @@ impl GripperSpec {
             settled_membrane_strain: Some(rig.settled_membrane_strain),
             consolidation_steps: rig.consolidation_steps,
             failure,
-            ..GripResult::from_cycle(
-                Fidelity::Full,
-                &cycle,
-                self.analytic().holding_force(self.process.vacuum_pressure),
-                signal,
-                world.time(),
-            )
+            ..result
         }
     }
 

@@ -257,6 +257,17 @@ pub fn print_result(r: &GripResult, wall: Wall) {
         "continuum_holding_force_n: {:.6}",
         r.continuum_holding_force
     );
+    for (name, phase) in [("evacuation", Phase::Evacuation), ("pull", Phase::Pull)] {
+        if let Some(w) = r.wrap_at(phase) {
+            println!("wrap_angle_at_{name}_start_deg: {w:.2}");
+        }
+    }
+    if r.continuum_cap_holding_force.is_finite() {
+        println!(
+            "continuum_cap_holding_force_n: {:.6}",
+            r.continuum_cap_holding_force
+        );
+    }
     println!(
         "lifting_force_before_pull_n: {:.6}",
         r.lifting_force_before_pull
@@ -525,12 +536,13 @@ type SeedRow = (&'static str, u64, GripResult, f64);
 fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
     let mut csv = String::from(
         "material,seed,holding_force_n,valid,continuum_holding_force_n,lifting_force_before_pull_n,\
-         peak_immersion_force_n,released,failed,particles,steps,wall_time_s\n",
+         peak_immersion_force_n,released,failed,wrap_at_evacuation_deg,wrap_at_pull_deg,\
+         continuum_cap_holding_force_n,particles,steps,wall_time_s\n",
     );
     for (material, seed, r, wall) in rows {
         writeln!(
             csv,
-            "{material},{seed},{:.6},{},{:.6},{:.6},{:.6},{},{},{},{},{wall:.2}",
+            "{material},{seed},{:.6},{},{:.6},{:.6},{:.6},{},{},{:.2},{:.2},{:.6},{},{},{wall:.2}",
             r.holding_force,
             u8::from(r.valid()),
             r.continuum_holding_force,
@@ -538,6 +550,9 @@ fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
             r.peak_immersion_force(),
             u8::from(r.released),
             u8::from(r.failure.is_some()),
+            r.wrap_at(Phase::Evacuation).unwrap_or(f64::NAN),
+            r.wrap_at(Phase::Pull).unwrap_or(f64::NAN),
+            r.continuum_cap_holding_force,
             r.particles,
             r.steps
         )?;
@@ -777,12 +792,13 @@ pub fn holding_force_sweep(
     let fit = super::studies::fit_hyperbola(&valid);
     let mut csv = String::from(
         "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n,fit_holding_force_n,\
-         invalid_overlap,self_intersection,released,peak_overlap_ratio,steps,time_step_s,wall_time_s\n",
+         invalid_overlap,self_intersection,released,peak_overlap_ratio,steps,time_step_s,wall_time_s,\
+         wrap_at_pull_deg,continuum_cap_holding_force_n\n",
     );
     for (e, r, wall) in &rows {
         writeln!(
             csv,
-            "{e:e},{:.6},{},{:.6},{:.6},{},{},{},{:.5},{},{:e},{wall:.2}",
+            "{e:e},{:.6},{},{:.6},{:.6},{},{},{},{:.5},{},{:e},{wall:.2},{:.2},{:.6}",
             r.holding_force,
             u8::from(r.valid()),
             r.continuum_holding_force,
@@ -792,7 +808,9 @@ pub fn holding_force_sweep(
             u8::from(r.released),
             r.peak_overlap_ratio,
             r.steps,
-            r.time_step
+            r.time_step,
+            r.wrap_at(Phase::Pull).unwrap_or(f64::NAN),
+            r.continuum_cap_holding_force
         )?;
     }
     std::fs::write(out.join("data.csv"), csv)?;
