@@ -114,13 +114,16 @@ pub fn holding_force(r_in: f64, counterpressure: f64, friction: f64) -> f64 {
 }
 
 /// Holding force (N, positive: held) of a contact that covers only a cap of the object's upper
-/// hemisphere, of half-angle `wrap` (rad, in (0, pi/2], measured from the top): Eq. 8's
+/// hemisphere or reaches past its equator, of half-angle `wrap` (rad, in (0, pi], measured
+/// from the top): Eq. 8's
 /// integration over the cap instead of the whole hemisphere. With a uniform normal pressure
 /// `p` (Pa) on the cap and the friction at its Coulomb limit `mu p` along the surface against
 /// the pull, the pressure pushes the object out with `p pi r^2 sin^2(wrap)` and the friction
 /// holds it with `mu p 2 pi r^2 (wrap/2 - sin(2 wrap)/4)`, so
 /// `F = p r^2 pi [mu (wrap - sin(wrap) cos(wrap)) - sin^2(wrap)]`.
-/// At `wrap = pi/2` this is Eq. 8 ([`holding_force`]).
+/// At `wrap = pi/2` this is Eq. 8 ([`holding_force`]). Past the equator the same integrals
+/// hold (the pressure on the lower part pushes the object back in, so the push-out falls as
+/// `sin^2`), up to `mu p pi^2 r^2` for the whole sphere, the hollow-sphere model's own geometry.
 pub fn cap_holding_force(r_in: f64, pressure: f64, friction: f64, wrap: f64) -> f64 {
     let (sn, cs) = wrap.sin_cos();
     pressure * r_in * r_in * std::f64::consts::PI * (friction * (wrap - sn * cs) - sn * sn)
@@ -170,6 +173,12 @@ mod tests {
             .map(|&a| cap_holding_force(r, p, 1.16, a))
             .collect();
         assert!(f.windows(2).all(|x| x[1] > x[0]), "{f:?}");
+        // Past the equator: no net push-out over the whole sphere, friction all round.
+        let whole = cap_holding_force(r, p, 1.16, std::f64::consts::PI);
+        let expected = 1.16 * p * std::f64::consts::PI.powi(2) * r * r;
+        println!("whole sphere: {whole} N, mu p pi^2 r^2 = {expected} N");
+        assert!((whole - expected).abs() <= 1e-12 * expected);
+        assert!(cap_holding_force(r, p, 1.16, 100f64.to_radians()) > holding_force(r, p, 1.16));
     }
 
     #[test]

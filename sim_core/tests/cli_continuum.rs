@@ -64,11 +64,14 @@ fn prints_the_continuum_figures() {
     cap[last] = "50";
     let (_, out, _) = jamgrip(&cap);
     assert!(value(&out, "cap_holding_force_n") < 0.0);
-    for bad in ["0", "91", "nan"] {
+    cap[last] = "120";
+    let (_, out, _) = jamgrip(&cap);
+    assert!(value(&out, "cap_holding_force_n") > value(&out, "holding_force_n"));
+    for bad in ["0", "181", "nan"] {
         cap[last] = bad;
         let (ok, _, err) = jamgrip(&cap);
         assert!(
-            !ok && err.contains("wrap_angle") && err.contains("(0, 90]"),
+            !ok && err.contains("wrap_angle") && err.contains("(0, 180]"),
             "{err}"
         );
     }

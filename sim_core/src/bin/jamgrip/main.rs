@@ -82,8 +82,9 @@ enum Command {
         /// Friction coefficient between membrane and object.
         #[arg(long)]
         mu: f64,
-        /// Half-angle of the cap of the object the gripper covers, degrees in (0, 90]: prints
-        /// the holding force of Eq. 8 integrated over that cap (90: Eq. 8 itself).
+        /// Half-angle of the cap of the object the gripper covers, degrees in (0, 180]: prints
+        /// the holding force of Eq. 8 integrated over that cap (90: Eq. 8 itself; past 90 the
+        /// cap reaches below the equator).
         #[arg(long, default_value_t = 90.0)]
         wrap_angle: f64,
     },
@@ -642,9 +643,9 @@ fn continuum(
         cap_holding_force, counterpressure_as_published, critical_wrap_angle, HollowSphere,
         CRITICAL_FRICTION,
     };
-    if !(wrap_angle.is_finite() && wrap_angle > 0.0 && wrap_angle <= 90.0) {
+    if !(wrap_angle.is_finite() && wrap_angle > 0.0 && wrap_angle <= 180.0) {
         return Err(format!(
-            "wrap_angle = {wrap_angle} is out of range: valid range is (0, 90] degrees"
+            "wrap_angle = {wrap_angle} is out of range: valid range is (0, 180] degrees"
         )
         .into());
     }
