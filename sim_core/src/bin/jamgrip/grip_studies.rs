@@ -537,12 +537,13 @@ fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
     let mut csv = String::from(
         "material,seed,holding_force_n,valid,continuum_holding_force_n,lifting_force_before_pull_n,\
          peak_immersion_force_n,released,failed,wrap_at_evacuation_deg,wrap_at_pull_deg,\
-         continuum_cap_holding_force_n,particles,steps,wall_time_s\n",
+         continuum_cap_holding_force_n,peak_overlap_ratio,invalid_overlap,self_intersection,\
+         particles,steps,wall_time_s\n",
     );
     for (material, seed, r, wall) in rows {
         writeln!(
             csv,
-            "{material},{seed},{:.6},{},{:.6},{:.6},{:.6},{},{},{:.2},{:.2},{:.6},{},{},{wall:.2}",
+            "{material},{seed},{:.6},{},{:.6},{:.6},{:.6},{},{},{:.2},{:.2},{:.6},{:.5},{},{},{},{},{wall:.2}",
             r.holding_force,
             u8::from(r.valid()),
             r.continuum_holding_force,
@@ -553,6 +554,9 @@ fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
             r.wrap_at(Phase::Evacuation).unwrap_or(f64::NAN),
             r.wrap_at(Phase::Pull).unwrap_or(f64::NAN),
             r.continuum_cap_holding_force,
+            r.peak_overlap_ratio,
+            u8::from(r.invalid_overlap),
+            u8::from(r.self_intersection),
             r.particles,
             r.steps
         )?;
