@@ -618,7 +618,8 @@ pub fn repeatability(
             {
                 say(&format!("warning: cannot write {}: {e}", csv_path.display()));
             }
-            if let Err(e) = draw_repeatability(&out.join("plot.png"), &rows, seeds, fidelity) {
+            let chart: Vec<ChartRow> = rows.iter().map(ChartRow::of).collect();
+            if let Err(e) = draw_repeatability(&out.join("plot.png"), &chart, seeds, fidelity) {
                 say(&format!("warning: cannot draw the chart: {e}"));
             }
         },
@@ -626,7 +627,8 @@ pub fn repeatability(
     let rows: Vec<SeedRow> = per_seed.into_iter().flatten().collect();
     std::fs::write(&csv_path, repeatability_csv(&rows)?)?;
     let png = out.join("plot.png");
-    draw_repeatability(&png, &rows, seeds, fidelity)?;
+    let chart: Vec<ChartRow> = rows.iter().map(ChartRow::of).collect();
+    draw_repeatability(&png, &chart, seeds, fidelity)?;
     let ((ms, ss), (mr, sr)) = (seed_stats(&rows, "soft"), seed_stats(&rows, "rigid"));
     println!("soft_mean_n: {ms:.5}");
     println!("soft_sd_n: {ss:.5}");
@@ -664,32 +666,129 @@ fn ratio_of_means(soft: f64, rigid: f64) -> String {
     }
 }
 
-/// The Fig. 3 chart of the rows so far: one bar per material and seed, the means, Eq. 8.
-fn draw_repeatability(png: &Path, rows: &[SeedRow], seeds: u64, fidelity: Fidelity) -> Res {
-    let (ms, mr) = (seed_stats(rows, "soft").0, seed_stats(rows, "rigid").0);
+/// What the Fig. 3 chart needs of one run (from a result or read back from `data.csv`).
+#[derive(Debug, Clone, PartialEq)]
+struct ChartRow {
+    material: String,
+    seed: u64,
+    holding_force: f64,
+    /// Eq. 8 over the hemisphere, N.
+    continuum: f64,
+    /// Eq. 8 over the cap wrapped at the pull, N (NaN if unknown).
+    continuum_cap: f64,
+}
+
+impl ChartRow {
+    fn of(r: &SeedRow) -> Self {
+        ChartRow {
+            material: r.0.to_string(),
+            seed: r.1,
+            holding_force: r.2.holding_force,
+            continuum: r.2.continuum_holding_force,
+            continuum_cap: r.2.continuum_cap_holding_force,
+        }
+    }
+}
+
+/// Reads the chart rows back from a repeatability `data.csv` (columns found by name; the cap
+/// column may be missing in older files).
+fn read_chart_rows(csv: &Path) -> Result<Vec<ChartRow>, Box<dyn std::error::Error>> {
+    let text = std::fs::read_to_string(csv)
+        .map_err(|e| format!("{}: cannot read it: {e}", csv.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| format!("{}: no `{name}` column", csv.display()))
+    };
+    let (m, s, h, c) = (
+        col("material")?,
+        col("seed")?,
+        col("holding_force_n")?,
+        col("continuum_holding_force_n")?,
+    );
+    let cap = col("continuum_cap_holding_force_n").ok();
+    let mut rows = Vec::new();
+    for (i, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
+        let v: Vec<&str> = line.split(',').collect();
+        let field = |k: usize| {
+            v.get(k)
+                .copied()
+                .ok_or_else(|| format!("{} line {}: too few fields", csv.display(), i + 2))
+        };
+        let num = |k: usize| -> Result<f64, String> {
+            field(k)?
+                .parse()
+                .map_err(|e| format!("{} line {}: {e}", csv.display(), i + 2))
+        };
+        rows.push(ChartRow {
+            material: field(m)?.to_string(),
+            seed: field(s)?
+                .parse()
+                .map_err(|e| format!("{} line {}: seed: {e}", csv.display(), i + 2))?,
+            holding_force: num(h)?,
+            continuum: num(c)?,
+            continuum_cap: cap.map_or(Ok(f64::NAN), num)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// `jamgrip repeatability --plot-only`: redraws `out/plot.png` from `out/data.csv`.
+pub fn redraw_repeatability(out: &Path, seeds: u64, fidelity: Fidelity) -> Res {
+    super::studies::register_font()?;
+    let rows = read_chart_rows(&out.join("data.csv"))?;
+    let seeds = rows.iter().map(|r| r.seed).max().unwrap_or(seeds);
+    draw_repeatability(&out.join("plot.png"), &rows, seeds, fidelity)?;
+    println!("plot: {}", out.join("plot.png").display());
+    Ok(())
+}
+
+/// The Fig. 3 chart of the rows so far. Left: one bar per material and seed, the means, and
+/// Eq. 8's hemisphere value (named in the legend; drawn only when it fits the DEM's scale).
+/// Right: each run's holding force against the continuum value over the cap it wrapped, log
+/// scales, zeros drawn at the bottom edge.
+fn draw_repeatability(png: &Path, rows: &[ChartRow], seeds: u64, fidelity: Fidelity) -> Res {
+    let mean = |m: &str| {
+        let f: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.material == m)
+            .map(|r| r.holding_force)
+            .collect();
+        f.iter().sum::<f64>() / f.len().max(1) as f64
+    };
+    let (ms, mr) = (mean("soft"), mean("rigid"));
     let ratio = ratio_of_means(ms, mr);
     let done = rows.len() / 2;
-    let root = BitMapBackend::new(png, (900, 620)).into_drawing_area();
+    let root = BitMapBackend::new(png, (1300, 620)).into_drawing_area();
     root.fill(&WHITE)?;
-    let continuum = rows.first().map_or(0.0, |r| r.2.continuum_holding_force);
-    let top = rows
+    let (left, right) = root.split_horizontally(760);
+    let continuum = rows.first().map_or(0.0, |r| r.continuum);
+    let dem_top = rows
         .iter()
-        .map(|r| r.2.holding_force)
-        .fold(continuum, f64::max)
-        .max(0.1)
-        * 1.2;
+        .map(|r| r.holding_force)
+        .fold(0.0, f64::max)
+        .max(0.1);
+    // Eq. 8 is drawn when it is within 3 x the largest DEM force, else only named.
+    let top = if continuum <= 3.0 * dem_top {
+        continuum.max(dem_top)
+    } else {
+        dem_top
+    } * 1.25;
     let packings = if done as u64 == seeds {
         format!("{seeds} packings each")
     } else {
         format!("{done} of {seeds} packings each")
     };
-    let mut chart = ChartBuilder::on(&root)
+    let mut chart = ChartBuilder::on(&left)
         .caption(
             format!(
                 "Holding force, {packings} ({}; paper Fig. 3): ratio of means {ratio}",
                 fidelity.name()
             ),
-            ("sans-serif", 20),
+            ("sans-serif", 18),
         )
         .margin(15)
         .x_label_area_size(45)
@@ -703,24 +802,32 @@ fn draw_repeatability(png: &Path, rows: &[SeedRow], seeds: u64, fidelity: Fideli
         .x_labels(seeds as usize)
         .x_label_formatter(&|x| format!("{x:.0}"))
         .draw()?;
+    let green = RGBColor(44, 160, 44);
+    let eq8 = if continuum < top {
+        format!("continuum Eq. 8: {continuum:.2} N")
+    } else {
+        format!("continuum Eq. 8: {continuum:.2} N (above the scale)")
+    };
     chart
         .draw_series(LineSeries::new(
-            [(0.5, continuum), (seeds as f64 + 0.5, continuum)],
-            RGBColor(44, 160, 44).stroke_width(2),
+            [(0.5, continuum), (seeds as f64 + 0.5, continuum)]
+                .into_iter()
+                .filter(|_| continuum < top),
+            green.stroke_width(2),
         ))?
-        .label(format!("continuum Eq. 8: {continuum:.2} N"))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(44, 160, 44)));
-    for (m, colour, dx) in [
-        ("soft", RGBColor(31, 119, 180), -0.15),
-        ("rigid", RGBColor(255, 127, 14), 0.15),
-    ] {
-        let mean = if m == "soft" { ms } else { mr };
+        .label(eq8)
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], green));
+    let materials = [
+        ("soft", RGBColor(31, 119, 180), -0.15, ms),
+        ("rigid", RGBColor(255, 127, 14), 0.15, mr),
+    ];
+    for (m, colour, dx, mean) in materials {
         chart
-            .draw_series(rows.iter().filter(|r| r.0 == m).map(|r| {
+            .draw_series(rows.iter().filter(|r| r.material == m).map(|r| {
                 Rectangle::new(
                     [
-                        (r.1 as f64 + dx - 0.13, 0.0),
-                        (r.1 as f64 + dx + 0.13, r.2.holding_force),
+                        (r.seed as f64 + dx - 0.13, 0.0),
+                        (r.seed as f64 + dx + 0.13, r.holding_force),
                     ],
                     colour.filled(),
                 )
@@ -732,7 +839,54 @@ fn draw_repeatability(png: &Path, rows: &[SeedRow], seeds: u64, fidelity: Fideli
             colour.stroke_width(2),
         ))?;
     }
-    super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
+    super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
+
+    // Right panel: DEM against the continuum over the wrapped cap.
+    let floor = 1e-3;
+    let pts: Vec<(&str, f64, f64)> = rows
+        .iter()
+        .filter(|r| r.continuum_cap.is_finite())
+        .map(|r| {
+            (
+                r.material.as_str(),
+                r.continuum_cap.max(floor),
+                r.holding_force.max(floor),
+            )
+        })
+        .collect();
+    let hi = pts.iter().flat_map(|p| [p.1, p.2]).fold(1.0, f64::max) * 2.0;
+    let mut scatter = ChartBuilder::on(&right)
+        .caption("DEM against Eq. 8 over the wrapped cap", ("sans-serif", 18))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d((floor..hi).log_scale(), (floor..hi).log_scale())?;
+    scatter
+        .configure_mesh()
+        .x_desc("continuum, cap wrapped at the pull [N] (<= 0 at the left edge)")
+        .y_desc("DEM holding force [N] (0 at the bottom edge)")
+        .label_style(("sans-serif", 13))
+        .x_label_formatter(&|x| format!("{x:.0e}"))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()?;
+    scatter
+        .draw_series(LineSeries::new(
+            [(floor, floor), (hi, hi)],
+            RGBColor(150, 150, 150),
+        ))?
+        .label("DEM = continuum")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(150, 150, 150)));
+    for (m, colour, _, _) in materials {
+        scatter
+            .draw_series(
+                pts.iter()
+                    .filter(|p| p.0 == m)
+                    .map(|p| Circle::new((p.1, p.2), 6, colour.filled())),
+            )?
+            .label(m)
+            .legend(move |(x, y)| Circle::new((x + 10, y), 5, colour.filled()));
+    }
+    super::studies::draw_legend(&mut scatter, SeriesLabelPosition::UpperLeft, 14)?;
     root.present()?;
     Ok(())
 }
@@ -921,6 +1075,46 @@ pub fn holding_force_sweep(
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    #[test]
+    fn chart_rows_read_back_by_column_name_with_or_without_the_cap_column() {
+        let dir = std::env::temp_dir().join(format!("jamgrip-rep-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("data.csv");
+        std::fs::write(
+            &csv,
+            "material,seed,holding_force_n,valid,continuum_holding_force_n,continuum_cap_holding_force_n\n\
+             soft,1,0.128486,0,13.947001,14.684961\nrigid,1,0.475067,1,13.947001,0.366006\n",
+        )
+        .unwrap();
+        let rows = read_chart_rows(&csv).unwrap();
+        println!("{rows:?}");
+        assert_eq!(rows.len(), 2);
+        assert_eq!((rows[1].material.as_str(), rows[1].seed), ("rigid", 1));
+        assert_eq!(rows[1].holding_force, 0.475067);
+        assert_eq!(rows[0].continuum_cap, 14.684961);
+        std::fs::write(
+            &csv,
+            "material,seed,holding_force_n,continuum_holding_force_n\nsoft,2,0.5,13.9\n",
+        )
+        .unwrap();
+        assert!(read_chart_rows(&csv).unwrap()[0].continuum_cap.is_nan());
+        std::fs::write(
+            &csv,
+            "material,seed,continuum_holding_force_n\nsoft,2,13.9\n",
+        )
+        .unwrap();
+        let e = read_chart_rows(&csv).unwrap_err().to_string();
+        assert!(e.contains("holding_force_n"), "{e}");
+        std::fs::write(
+            &csv,
+            "material,seed,holding_force_n,continuum_holding_force_n\nsoft,x,0.5,13.9\n",
+        )
+        .unwrap();
+        let e = read_chart_rows(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("seed"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn the_runner_keeps_task_order_runs_jobs_at_once_and_stops_at_the_first_error() {

@@ -232,6 +232,9 @@ enum Command {
         threads: usize,
         #[arg(long, default_value = "results/repeatability")]
         out: PathBuf,
+        /// Only redraw --out/plot.png from --out/data.csv (no runs).
+        #[arg(long)]
+        plot_only: bool,
         /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
         /// better than 1 job of 2 threads).
         #[arg(long, default_value_t = 1)]
@@ -390,7 +393,11 @@ fn main() -> ExitCode {
             out,
             jobs,
             packing_dir,
+            plot_only,
         } => gripper_level(&soft, fidelity).and_then(|f| {
+            if plot_only {
+                return grip_studies::redraw_repeatability(&out, seeds, f);
+            }
             let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
             grip_studies::repeatability(&soft, &rigid, f, seeds, &runner, &out)
         }),
