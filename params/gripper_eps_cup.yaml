@@ -3,10 +3,11 @@
 # cup (mount_angle 85), the settled bag stretched around its fill (membrane_slack 0.9, a balloon
 # filled beyond its own size), no fluidizing overpressure, 40 mm of stage travel after contact.
 # Otherwise exactly the scene of the matching params/gripper_*.yaml, whose comments cite the
-# materials. Measured at full fidelity (jamgrip grip --fidelity full --threads 1 --scene THIS):
-# EPS lifts the object during the evacuation (-0.24 N at 81 kPa) and holds 0.128 N (0.26 N in a
-# run of a since reverted kernel variant); glass keeps pushing (35.6 N at the end of the
-# evacuation) and holds 0.
+# materials. Measured at full fidelity over six packings (jamgrip repeatability --fidelity full
+# --soft params/gripper_eps_cup.yaml --rigid params/gripper_glass_cup.yaml --seeds 6; README):
+# EPS lifts the object during the evacuation in 4 of 6 packings (seed 1: -0.24 N at 81 kPa) and
+# holds 0.257 +- 0.253 N; glass never lifts (it keeps pushing through the evacuation) and holds
+# 0.250 +- 0.300 N: a ratio of the means of 1.03, not the experiment's 19.
 gripper_sim:
   ros__parameters:
     gripper:
