@@ -629,7 +629,7 @@ pub fn repeatability(
     let png = out.join("plot.png");
     let chart: Vec<ChartRow> = rows.iter().map(ChartRow::of).collect();
     draw_repeatability(&png, &chart, seeds, fidelity)?;
-    let ((ms, ss), (mr, sr)) = (seed_stats(&rows, "soft"), seed_stats(&rows, "rigid"));
+    let ((ms, ss), (mr, sr)) = (seed_stats(&chart, "soft"), seed_stats(&chart, "rigid"));
     println!("soft_mean_n: {ms:.5}");
     println!("soft_sd_n: {ss:.5}");
     println!("rigid_mean_n: {mr:.5}");
@@ -646,11 +646,11 @@ pub fn repeatability(
 
 /// Mean and sample standard deviation of one material's holding forces, N (NaN for fewer
 /// than two rows).
-fn seed_stats(rows: &[SeedRow], material: &str) -> (f64, f64) {
+fn seed_stats(rows: &[ChartRow], material: &str) -> (f64, f64) {
     let f: Vec<f64> = rows
         .iter()
-        .filter(|r| r.0 == material)
-        .map(|r| r.2.holding_force)
+        .filter(|r| r.material == material)
+        .map(|r| r.holding_force)
         .collect();
     let mean = f.iter().sum::<f64>() / f.len() as f64;
     let sd = (f.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (f.len() as f64 - 1.0)).sqrt();
@@ -751,15 +751,7 @@ pub fn redraw_repeatability(out: &Path, seeds: u64, fidelity: Fidelity) -> Res {
 /// Right: each run's holding force against the continuum value over the cap it wrapped, log
 /// scales, zeros drawn at the bottom edge.
 fn draw_repeatability(png: &Path, rows: &[ChartRow], seeds: u64, fidelity: Fidelity) -> Res {
-    let mean = |m: &str| {
-        let f: Vec<f64> = rows
-            .iter()
-            .filter(|r| r.material == m)
-            .map(|r| r.holding_force)
-            .collect();
-        f.iter().sum::<f64>() / f.len().max(1) as f64
-    };
-    let (ms, mr) = (mean("soft"), mean("rigid"));
+    let (ms, mr) = (seed_stats(rows, "soft").0, seed_stats(rows, "rigid").0);
     let ratio = ratio_of_means(ms, mr);
     let done = rows.len() / 2;
     let root = BitMapBackend::new(png, (1300, 620)).into_drawing_area();
