@@ -323,6 +323,7 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
     for (plain, cup) in [
         ("gripper_eps.yaml", "gripper_eps_cup.yaml"),
         ("gripper_glass.yaml", "gripper_glass_cup.yaml"),
+        ("gripper_sweep.yaml", "gripper_sweep_cup.yaml"),
     ] {
         let mut base = scene(plain);
         let cup = scene(cup);

@@ -644,6 +644,18 @@ pub fn repeatability(
     Ok(())
 }
 
+/// The top of a holding-force chart (N): the largest DEM force (at least 0.1 N), or Eq. 8's
+/// `continuum` if that is within 3 x it (else the chart only names Eq. 8), plus a quarter.
+fn chart_top(continuum: f64, dem: impl Iterator<Item = f64>) -> f64 {
+    let dem_top = dem.fold(0.0, f64::max).max(0.1);
+    let top = if continuum <= 3.0 * dem_top {
+        continuum.max(dem_top)
+    } else {
+        dem_top
+    };
+    top * 1.25
+}
+
 /// Mean and sample standard deviation of one material's holding forces, N (NaN for fewer
 /// than two rows).
 fn seed_stats(rows: &[ChartRow], material: &str) -> (f64, f64) {
@@ -758,17 +770,7 @@ fn draw_repeatability(png: &Path, rows: &[ChartRow], seeds: u64, fidelity: Fidel
     root.fill(&WHITE)?;
     let (left, right) = root.split_horizontally(760);
     let continuum = rows.first().map_or(0.0, |r| r.continuum);
-    let dem_top = rows
-        .iter()
-        .map(|r| r.holding_force)
-        .fold(0.0, f64::max)
-        .max(0.1);
-    // Eq. 8 is drawn when it is within 3 x the largest DEM force, else only named.
-    let top = if continuum <= 3.0 * dem_top {
-        continuum.max(dem_top)
-    } else {
-        dem_top
-    } * 1.25;
+    let top = chart_top(continuum, rows.iter().map(|r| r.holding_force));
     let packings = if done as u64 == seeds {
         format!("{seeds} packings each")
     } else {
@@ -883,8 +885,64 @@ fn draw_repeatability(png: &Path, rows: &[ChartRow], seeds: u64, fidelity: Fidel
     Ok(())
 }
 
+/// One row of the holding-force sweep: the granulate modulus (Pa), the result, the cycle's wall
+/// time (s).
+type SweepRow = (f64, GripResult, f64);
+
+/// The sweep CSV of `rows` (ascending E), with the fit's value at each E if there is a fit.
+fn sweep_csv(rows: &[SweepRow], fit: Option<(f64, f64)>) -> Result<String, std::fmt::Error> {
+    let mut csv = String::from(
+        "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n,fit_holding_force_n,\
+         lifting_force_before_pull_n,peak_immersion_force_n,released,failed,invalid_overlap,\
+         self_intersection,peak_overlap_ratio,wrap_at_evacuation_deg,wrap_at_pull_deg,\
+         continuum_cap_holding_force_n,steps,time_step_s,wall_time_s\n",
+    );
+    for (e, r, wall) in rows {
+        writeln!(
+            csv,
+            "{e:e},{:.6},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.5},{:.2},{:.2},{:.6},{},{:e},{wall:.2}",
+            r.holding_force,
+            u8::from(r.valid()),
+            r.continuum_holding_force,
+            fit.map_or(f64::NAN, |(a, b)| a / e + b),
+            r.lifting_force_before_pull,
+            r.peak_immersion_force(),
+            u8::from(r.released),
+            u8::from(r.failure.is_some()),
+            u8::from(r.invalid_overlap),
+            u8::from(r.self_intersection),
+            r.peak_overlap_ratio,
+            r.wrap_at(Phase::Evacuation).unwrap_or(f64::NAN),
+            r.wrap_at(Phase::Pull).unwrap_or(f64::NAN),
+            r.continuum_cap_holding_force,
+            r.steps,
+            r.time_step,
+        )?;
+    }
+    Ok(csv)
+}
+
+/// The hyperbolic fit F = a / E + b over the valid rows (None for fewer than two).
+fn sweep_fit(rows: &[SweepRow]) -> Option<(f64, f64)> {
+    let valid: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.1.valid())
+        .map(|r| (r.0, r.1.holding_force))
+        .collect();
+    super::studies::fit_hyperbola(&valid)
+}
+
+/// The modulus of sweep task `k` of `points` (Pa): log spaced over [1e6, 1e10], the stiffest
+/// (the longest cycle) first.
+fn sweep_modulus(k: usize, points: usize) -> f64 {
+    10f64.powf(6.0 + 4.0 * (points - 1 - k) as f64 / (points - 1) as f64)
+}
+
 /// `jamgrip holding-force-sweep`: holding force against the granulate modulus (Fig. 10), all
-/// moduli from one packing, `runner.jobs` moduli at a time.
+/// moduli from one packing, `runner.jobs` moduli at a time. The stiffest modulus runs first:
+/// the step scales as 1/sqrt(E), so it is the longest cycle, and starting the longest first
+/// keeps the jobs busy to the end. `data.csv` and `plot.png` (ascending E) are rewritten as
+/// each modulus finishes, so a stopped sweep keeps its finished points.
 pub fn holding_force_sweep(
     scene: &Path,
     fidelity: Fidelity,
@@ -905,10 +963,13 @@ pub fn holding_force_sweep(
         packing.positions.len(),
         started.elapsed().as_secs_f64()
     );
-    let rows = runner.run_all(
+    let csv_path = out.join("data.csv");
+    let png = out.join("plot.png");
+    let sorted = |rows: &mut Vec<SweepRow>| rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut rows = runner.run_all(
         points,
         |k| {
-            let e = 10f64.powf(6.0 + 4.0 * k as f64 / (points - 1) as f64);
+            let e = sweep_modulus(k, points);
             let mut spec = base.clone();
             spec.grain.youngs_modulus = e;
             spec.validate().map_err(|err| err.to_string())?;
@@ -924,46 +985,34 @@ pub fn holding_force_sweep(
             r.fidelity = fidelity;
             let wall = t0.elapsed().as_secs_f64();
             say(&format!(
-                "E {e:.3e} Pa: holding {:.4} N, valid {}, peak overlap {:.4}, {} steps, {wall:.1} s",
+                "E {e:.3e} Pa: holding {:.4} N, lifting before pull {:.4} N, valid {}, peak overlap {:.4}, {} steps, {wall:.1} s{}",
                 r.holding_force,
+                r.lifting_force_before_pull,
                 r.valid(),
                 r.peak_overlap_ratio,
-                r.steps
+                r.steps,
+                r.failure.as_ref().map_or(String::new(), |f| format!(", failed: {f}"))
             ));
             Ok((e, r, wall))
         },
-        |_| {},
+        |so_far| {
+            let mut rows: Vec<SweepRow> = so_far.iter().flatten().cloned().collect();
+            sorted(&mut rows);
+            let fit = sweep_fit(&rows);
+            if let Err(e) = sweep_csv(&rows, fit)
+                .map_err(|e| e.to_string())
+                .and_then(|csv| std::fs::write(&csv_path, csv).map_err(|e| e.to_string()))
+            {
+                say(&format!("warning: cannot write {}: {e}", csv_path.display()));
+            }
+            if let Err(e) = draw_sweep(&png, &rows, fit, points, fidelity) {
+                say(&format!("warning: cannot draw the chart: {e}"));
+            }
+        },
     )?;
-    let valid: Vec<(f64, f64)> = rows
-        .iter()
-        .filter(|r| r.1.valid())
-        .map(|r| (r.0, r.1.holding_force))
-        .collect();
-    let fit = super::studies::fit_hyperbola(&valid);
-    let mut csv = String::from(
-        "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n,fit_holding_force_n,\
-         invalid_overlap,self_intersection,released,peak_overlap_ratio,steps,time_step_s,wall_time_s,\
-         wrap_at_pull_deg,continuum_cap_holding_force_n\n",
-    );
-    for (e, r, wall) in &rows {
-        writeln!(
-            csv,
-            "{e:e},{:.6},{},{:.6},{:.6},{},{},{},{:.5},{},{:e},{wall:.2},{:.2},{:.6}",
-            r.holding_force,
-            u8::from(r.valid()),
-            r.continuum_holding_force,
-            fit.map_or(f64::NAN, |(a, b)| a / e + b),
-            u8::from(r.invalid_overlap),
-            u8::from(r.self_intersection),
-            u8::from(r.released),
-            r.peak_overlap_ratio,
-            r.steps,
-            r.time_step,
-            r.wrap_at(Phase::Pull).unwrap_or(f64::NAN),
-            r.continuum_cap_holding_force
-        )?;
-    }
-    std::fs::write(out.join("data.csv"), csv)?;
+    sorted(&mut rows);
+    let fit = sweep_fit(&rows);
+    std::fs::write(&csv_path, sweep_csv(&rows, fit)?)?;
     if let Some((a, b)) = fit {
         println!("fit: F = {a:.6e} / E + {b:.6}");
     }
@@ -993,20 +1042,34 @@ pub fn holding_force_sweep(
         );
     }
     println!("sweep_wall_time_s: {:.1}", started.elapsed().as_secs_f64());
+    draw_sweep(&png, &rows, fit, points, fidelity)?;
+    println!("csv: {}", csv_path.display());
+    println!("plot: {}", png.display());
+    Ok(())
+}
 
-    let png = out.join("plot.png");
-    let root = BitMapBackend::new(&png, (900, 620)).into_drawing_area();
+/// The Fig. 10 chart of the sweep rows so far: holding force against E at the DEM's scale, the
+/// fit, Eq. 8 drawn when within 3 x the largest DEM force and only named otherwise.
+fn draw_sweep(
+    png: &Path,
+    rows: &[SweepRow],
+    fit: Option<(f64, f64)>,
+    points: usize,
+    fidelity: Fidelity,
+) -> Res {
+    let root = BitMapBackend::new(png, (900, 620)).into_drawing_area();
     root.fill(&WHITE)?;
-    let top = rows
-        .iter()
-        .map(|r| r.1.holding_force.max(r.1.continuum_holding_force))
-        .fold(0.0, f64::max)
-        .max(0.1)
-        * 1.15;
+    let cont = rows.first().map_or(0.0, |r| r.1.continuum_holding_force);
+    let top = chart_top(cont, rows.iter().map(|r| r.1.holding_force));
+    let done = if rows.len() == points {
+        String::new()
+    } else {
+        format!(" ({} of {points} moduli)", rows.len())
+    };
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!(
-                "Holding force vs particle stiffness (paper Fig. 10), {}",
+                "Holding force vs particle stiffness (paper Fig. 10), {}{done}",
                 fidelity.name()
             ),
             ("sans-serif", 20),
@@ -1022,14 +1085,21 @@ pub fn holding_force_sweep(
         .label_style(("sans-serif", 14))
         .x_label_formatter(&|e| format!("{e:.0e}"))
         .draw()?;
-    let cont = rows.first().map_or(0.0, |r| r.1.continuum_holding_force);
+    let green = RGBColor(44, 160, 44);
+    let eq8 = if cont < top {
+        format!("continuum Eq. 8: {cont:.2} N (independent of E)")
+    } else {
+        format!("continuum Eq. 8: {cont:.2} N (independent of E; above the scale)")
+    };
     chart
         .draw_series(LineSeries::new(
-            [(5e5, cont), (2e10, cont)],
-            RGBColor(44, 160, 44).stroke_width(2),
+            [(5e5, cont), (2e10, cont)]
+                .into_iter()
+                .filter(|_| cont < top),
+            green.stroke_width(2),
         ))?
-        .label(format!("continuum Eq. 8: {cont:.2} N (independent of E)"))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(44, 160, 44)));
+        .label(eq8)
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], green));
     if let Some((a, b)) = fit {
         let (l0, l1) = (6.0f64, 10.3f64);
         chart
@@ -1058,8 +1128,6 @@ pub fn holding_force_sweep(
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
     super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     root.present()?;
-    println!("csv: {}", out.join("data.csv").display());
-    println!("plot: {}", png.display());
     Ok(())
 }
 
@@ -1067,6 +1135,21 @@ pub fn holding_force_sweep(
 mod tests {
     use super::*;
     use std::time::Duration;
+
+    #[test]
+    fn the_sweep_runs_the_stiffest_modulus_first_and_charts_at_the_dem_scale() {
+        let e: Vec<f64> = (0..9).map(|k| sweep_modulus(k, 9)).collect();
+        println!("sweep moduli in task order: {e:?}");
+        assert!((e[0] / 1e10 - 1.0).abs() < 1e-12 && (e[8] / 1e6 - 1.0).abs() < 1e-12);
+        for w in e.windows(2) {
+            assert!((w[0] / w[1] / 10f64.sqrt() - 1.0).abs() < 1e-12, "{w:?}");
+        }
+        // Eq. 8 far above the DEM forces: the chart keeps the DEM's scale.
+        assert!((chart_top(13.95, [0.2, 0.6].into_iter()) - 0.75).abs() < 1e-12);
+        // Within 3 x: Eq. 8 sets the scale; all zero: at least 0.1 N.
+        assert!((chart_top(1.5, [0.2, 0.6].into_iter()) - 1.875).abs() < 1e-12);
+        assert!((chart_top(13.95, [0.0].into_iter()) - 0.125).abs() < 1e-12);
+    }
 
     #[test]
     fn chart_rows_read_back_by_column_name_with_or_without_the_cap_column() {
