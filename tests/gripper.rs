@@ -61,7 +61,13 @@ fn bad_process_parameters_are_refused_before_anything_runs() {
 #[test]
 fn bad_fidelity_fields_are_refused_with_the_field_and_range() {
     type Break = fn(&mut GripperSpec);
-    let cases: [(&str, &str, Break); 7] = [
+    let cases: [(&str, &str, Break); 9] = [
+        ("gripper.membrane_surface.grain_friction", "[0, inf)", |s| {
+            s.membrane_surface.grain_friction = Some(-0.1)
+        }),
+        ("gripper.membrane_surface.grain_friction", "[0, inf)", |s| {
+            s.membrane_surface.grain_friction = Some(f64::NAN)
+        }),
         // Fluidizing can only lower the grains' friction (0.16).
         ("gripper.fluidized_friction", "[0, 0.16]", |s| {
             s.fluidized_friction = Some(0.5)
@@ -197,6 +203,29 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
         .signal
         .iter()
         .all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
+}
+
+#[test]
+fn the_grain_membrane_friction_mixes_by_the_rule_unless_the_scene_sets_it() {
+    let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let packing = spec.pack().expect("packing");
+    let pairs = |spec: &GripperSpec| {
+        let rig = spec.rig(&packing, 1, &mut |_, _| {}).expect("rig");
+        assert!(rig.failure.is_none(), "{:?}", rig.failure);
+        let t = rig.world.contact_table();
+        // Materials: 0 grain, 1 membrane, 2 object.
+        let (gm, mg, om) = (t.get(0, 1), t.get(1, 0), t.get(2, 1));
+        println!(
+            "grain-membrane mu {} (reverse {}), e {}; object-membrane mu {}",
+            gm.friction, mg.friction, gm.restitution, om.friction
+        );
+        assert_eq!(gm, mg, "the table is symmetric");
+        (gm.friction, gm.restitution, om.friction)
+    };
+    // The rule: the smaller friction and restitution of grain (0.16, 0.5) and membrane (1.16, 0.926).
+    assert_eq!(pairs(&spec), (0.16, 0.5, 1.16));
+    spec.membrane_surface.grain_friction = Some(1.16);
+    assert_eq!(pairs(&spec), (1.16, 0.5, 1.16));
 }
 
 /// The wrap angle of a sphere by vertices: a cap of half-angle a gives a, a ring on the

@@ -20,7 +20,9 @@
 //! - contacts: grain-grain with the grain material; grain-membrane and object-membrane with the
 //!   grain's stiffness and the membrane's restitution and friction (the paper: 0.926 and 1.16);
 //!   pairs take the smaller restitution and the smaller friction of the two materials, so the
-//!   object-membrane friction is min(1.2, 1.16) = 1.16, the mu of Eq. 8;
+//!   object-membrane friction is min(1.2, 1.16) = 1.16, the mu of Eq. 8, and the grain-membrane
+//!   friction is the grain's (0.16 for Table 1) unless `membrane_surface.grain_friction` sets
+//!   that pair's friction (latex on beads: the membrane's own 1.16);
 //! - the grip process ([`GripCycle`]) updates the stage and the pressure every
 //!   `control_period`; the signal is the mean load over each period.
 
@@ -29,8 +31,8 @@ use serde::{Deserialize, Serialize};
 use super::hollow_sphere::{flatness, SheetSpec};
 use super::packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
 use crate::dem::{
-    ContactTable, ContactVariant, DemSettings, DemWorld, KinematicSphere, MaterialSpec, Particles,
-    Vec3,
+    ContactTable, ContactVariant, DemSettings, DemWorld, KinematicSphere, MaterialId, MaterialSpec,
+    PairOverride, Particles, Vec3,
 };
 use crate::error::{check_positive, check_range, ConfigError};
 use crate::fidelity::Recipe;
@@ -46,6 +48,14 @@ use crate::membrane::{EvacuatedSide, Membrane, MembraneSpec};
 pub struct SurfaceSpec {
     pub restitution: f64,
     pub friction: f64,
+    /// Friction of the grain-membrane pair. None (the default): the mixing rule, the smaller
+    /// of the grain's and the membrane's. The paper sets "the membrane's friction coefficient"
+    /// to 1.16 without saying how pairs mix; rubber on beads grips, so a latex bag is better
+    /// described by the membrane's own value here. Not used in the frictionless consolidation,
+    /// nor while the grains are fluidized (`fluidized_friction`), when the mixing rule holds.
+    /// Valid: [0, inf).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grain_friction: Option<f64>,
 }
 
 /// The settling of the granulate into the bag under gravity.
@@ -216,6 +226,17 @@ impl GripperSpec {
         self.grain.validate("gripper.grain")?;
         self.object.validate("gripper.object")?;
         self.membrane_material()?;
+        if let Some(mu) = self.membrane_surface.grain_friction {
+            check_range(
+                "gripper.membrane_surface.grain_friction",
+                mu,
+                0.0,
+                false,
+                f64::INFINITY,
+                true,
+                "[0, inf)",
+            )?;
+        }
         let ro = check_positive("gripper.object_radius", self.object_radius)?;
         crate::error::check_derived(ro < big_r, "gripper.object_radius", ro, || {
             format!("(0, {big_r}) m (smaller than the bag)")
@@ -364,6 +385,29 @@ impl GripperSpec {
         }
     }
 
+    /// The pairs that do not mix by the rule: grain-membrane if `grain_friction` is set (with
+    /// the rule's restitution, the smaller one).
+    fn pair_overrides(&self) -> Vec<(MaterialId, MaterialId, PairOverride)> {
+        self.membrane_surface
+            .grain_friction
+            .map(|friction| {
+                let restitution = self
+                    .grain
+                    .restitution
+                    .min(self.membrane_surface.restitution);
+                (
+                    GRAIN,
+                    MEMBRANE,
+                    PairOverride {
+                        restitution,
+                        friction,
+                    },
+                )
+            })
+            .into_iter()
+            .collect()
+    }
+
     fn membrane_material(&self) -> Result<crate::dem::Material, ConfigError> {
         MaterialSpec {
             restitution: self.membrane_surface.restitution,
@@ -454,7 +498,7 @@ impl GripperSpec {
         let object_material = self.object.validate("gripper.object")?;
         let table = ContactTable::new(
             vec![grain, membrane_material, object_material],
-            &[],
+            &self.pair_overrides(),
             ContactVariant::default(),
         );
         let mut particles = Particles::default();
