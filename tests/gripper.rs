@@ -205,6 +205,41 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
         .all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
 }
 
+/// The coarse glass fill of seed 3 folds its bag through itself under the vacuum (README,
+/// "Fidelity levels"): the process must stop when the enclosed volume changes sign. Without
+/// the check it ran on for four more control periods, and its lifting force read 43 kN.
+#[test]
+fn a_bag_turned_inside_out_stops_the_process_before_the_blow_up() {
+    let mut spec = scene("gripper_glass.yaml");
+    spec.seed = 3;
+    let r = spec.grip(Fidelity::Coarse, 1, &mut |_, _| {}).unwrap();
+    let largest = r.signal.iter().map(|s| s.force_z.abs()).fold(0.0, f64::max);
+    let smallest_volume = r
+        .signal
+        .iter()
+        .map(|s| s.bag_volume)
+        .fold(f64::INFINITY, f64::min);
+    println!(
+        "coarse glass seed 3: failure {:?}; {} samples, largest |load| {largest:.3} N, smallest \
+         bag volume {smallest_volume:.3e} m^3, lifting before pull {:.3} N",
+        r.failure,
+        r.signal.len(),
+        r.lifting_force_before_pull
+    );
+    let failure = r.failure.as_deref().expect("the run fails");
+    assert!(failure.contains("turned inside out"), "{failure}");
+    assert!(!r.valid());
+    assert!(smallest_volume > 0.0, "no sample of an inverted bag");
+    // The load had grown to 1.4 kN in the period before the bag burst and turned: the flags,
+    // not the signal, tell the blow-up. But no lift is read from it any more.
+    assert!(
+        r.lifting_force_before_pull < 100.0,
+        "lifting force {} N",
+        r.lifting_force_before_pull
+    );
+    assert_eq!(r.holding_force, 0.0);
+}
+
 #[test]
 fn the_grain_membrane_friction_mixes_by_the_rule_unless_the_scene_sets_it() {
     let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);

@@ -687,6 +687,7 @@ impl GripperSpec {
                 Ok(load) => {
                     force_z = load.force_z;
                     in_contact = load.in_contact;
+                    failure = inverted_bag(&rig.world, dp);
                 }
                 Err(e) => failure = Some(e),
             }
@@ -813,6 +814,25 @@ pub struct GripperRig {
     is_fluidized: bool,
     /// A failure of the settling (the rig must not be stepped then).
     pub failure: Option<String>,
+}
+
+/// A failure if the bag of `world` has turned inside out: its signed enclosed volume (m^3) is
+/// no longer positive. A bag around its fill cannot get there; a mass-spring membrane can,
+/// because nothing stops it from folding through itself (it has no membrane-membrane contact).
+/// The coarse glass fill of seed 3 gets there at 67 kPa; without this check the run went on
+/// for four more control periods, until a vertex velocity was no longer finite, and read a
+/// "lift" of 43 kN on the way.
+fn inverted_bag(world: &DemWorld, pressure_difference: f64) -> Option<String> {
+    let volume = world.membranes()[0].volume();
+    (!(volume > 0.0)).then(|| {
+        format!(
+            "the bag turned inside out at t = {:.6} s, step {} (pressure difference {:.0} Pa): its \
+             enclosed volume is {volume:.3e} m^3; the membrane has folded through itself",
+            world.time(),
+            world.step_count(),
+            pressure_difference
+        )
+    })
 }
 
 /// The load cell over one control period.
