@@ -687,7 +687,6 @@ impl GripperSpec {
                 Ok(load) => {
                     force_z = load.force_z;
                     in_contact = load.in_contact;
-                    failure = inverted_bag(&rig.world, dp);
                 }
                 Err(e) => failure = Some(e),
             }
@@ -817,7 +816,8 @@ pub struct GripperRig {
 }
 
 /// A failure if the bag of `world` has turned inside out: its signed enclosed volume (m^3) is
-/// no longer positive. A bag around its fill cannot get there; a mass-spring membrane can,
+/// no longer positive (checked at the end of every control period of [`GripperRig::advance`]
+/// and [`GripperRig::advance_over`], so the process and the `gripper_sim` node both stop). A bag around its fill cannot get there; a mass-spring membrane can,
 /// because nothing stops it from folding through itself (it has no membrane-membrane contact).
 /// The coarse glass fill of seed 3 gets there at 67 kPa; without this check the run went on
 /// for four more control periods, until a vertex velocity was no longer finite, and read a
@@ -890,8 +890,9 @@ impl GripperRig {
     }
 
     /// One control period: the object moves at constant speed to `stage_target` (m) under the
-    /// pressure difference `dp` (Pa); returns the mean load. A failure of the DEM step is
-    /// returned as its message (and every later call fails the same way).
+    /// pressure difference `dp` (Pa); returns the mean load. A failure of the DEM step, or a bag
+    /// turned inside out by the end of the period, is returned as its message (and every later
+    /// call fails the same way).
     pub fn advance(&mut self, stage_target: f64, dp: f64) -> Result<RigLoad, String> {
         self.advance_steps(stage_target, dp, self.steps_per_period, false)
     }
@@ -972,6 +973,9 @@ impl GripperRig {
             let load = self.world.object_loads()[0];
             sum -= load.force.z;
             in_contact |= load.contacts > 0;
+        }
+        if let Some(failure) = inverted_bag(&self.world, dp) {
+            return Err(failure);
         }
         Ok(RigLoad {
             force_z: sum / steps as f64,
