@@ -1027,8 +1027,15 @@ pub fn holding_force_sweep(
             .map(|r| (r.0, r.1.holding_force))
     };
     if let (Some((e_lo, f_lo)), Some((e_hi, f_hi))) = (near(1e7), near(1e8)) {
-        let slope = (f_hi / f_lo).ln() / (e_hi / e_lo).ln();
-        println!("loglog_slope_1e7_1e8: {slope:.4}");
+        if f_lo > 0.0 && f_hi > 0.0 {
+            let slope = (f_hi / f_lo).ln() / (e_hi / e_lo).ln();
+            println!("loglog_slope_1e7_1e8: {slope:.4}");
+        } else {
+            println!(
+                "loglog_slope_1e7_1e8: undefined (holding force {f_lo:.4} N at E = {e_lo:.3e} Pa, \
+                 {f_hi:.4} N at {e_hi:.3e} Pa)"
+            );
+        }
     }
     let plateau: Vec<f64> = rows
         .iter()
