@@ -4,7 +4,8 @@
 # the settled bag stretched around its fill (membrane_slack 0.9), no fluidizing overpressure,
 # 40 mm of stage travel after contact. The shipped sweep scene (params/gripper_sweep.yaml) loses
 # the contact under the vacuum at every E (README); the cup variants of the EPS and glass scenes
-# keep it through the evacuation.
+# keep it through the evacuation. Measured over E = 1e6-1e10 Pa at full fidelity (README): 0-0.17 N,
+# no trend in E; every run with E <= 3.2e7 Pa is flagged by the overlap detector and holds 0.
 # Otherwise exactly params/gripper_sweep.yaml, whose comments give the reasons for the values.
 gripper_sim:
   ros__parameters:

@@ -702,47 +702,83 @@ impl ChartRow {
     }
 }
 
+/// A study's `data.csv` read back, its columns found by name.
+struct CsvTable {
+    path: PathBuf,
+    header: Vec<String>,
+    /// (line number, fields) of each non-empty data line.
+    rows: Vec<(usize, Vec<String>)>,
+}
+
+impl CsvTable {
+    fn read(csv: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(csv)
+            .map_err(|e| format!("{}: cannot read it: {e}", csv.display()))?;
+        let mut lines = text.lines();
+        let split = |l: &str| l.split(',').map(str::to_string).collect::<Vec<_>>();
+        let header = split(lines.next().unwrap_or_default());
+        let rows = lines
+            .enumerate()
+            .filter(|(_, l)| !l.is_empty())
+            .map(|(i, l)| (i + 2, split(l)))
+            .collect();
+        Ok(CsvTable {
+            path: csv.to_path_buf(),
+            header,
+            rows,
+        })
+    }
+
+    /// The index of column `name`.
+    fn col(&self, name: &str) -> Result<usize, String> {
+        self.header
+            .iter()
+            .position(|h| h == name)
+            .ok_or_else(|| format!("{}: no `{name}` column", self.path.display()))
+    }
+
+    fn field<'a>(&self, row: &'a (usize, Vec<String>), k: usize) -> Result<&'a str, String> {
+        row.1
+            .get(k)
+            .map(String::as_str)
+            .ok_or_else(|| format!("{} line {}: too few fields", self.path.display(), row.0))
+    }
+
+    /// Field `k` of `row` parsed as `T`; an error names the file, the line and the column.
+    fn parse<T: std::str::FromStr>(&self, row: &(usize, Vec<String>), k: usize) -> Result<T, String>
+    where
+        T::Err: std::fmt::Display,
+    {
+        self.field(row, k)?.parse().map_err(|e| {
+            format!(
+                "{} line {}: {}: {e}",
+                self.path.display(),
+                row.0,
+                self.header[k]
+            )
+        })
+    }
+}
+
 /// Reads the chart rows back from a repeatability `data.csv` (columns found by name; the cap
 /// column may be missing in older files).
 fn read_chart_rows(csv: &Path) -> Result<Vec<ChartRow>, Box<dyn std::error::Error>> {
-    let text = std::fs::read_to_string(csv)
-        .map_err(|e| format!("{}: cannot read it: {e}", csv.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| format!("{}: no `{name}` column", csv.display()))
-    };
+    let t = CsvTable::read(csv)?;
     let (m, s, h, c) = (
-        col("material")?,
-        col("seed")?,
-        col("holding_force_n")?,
-        col("continuum_holding_force_n")?,
+        t.col("material")?,
+        t.col("seed")?,
+        t.col("holding_force_n")?,
+        t.col("continuum_holding_force_n")?,
     );
-    let cap = col("continuum_cap_holding_force_n").ok();
+    let cap = t.col("continuum_cap_holding_force_n").ok();
     let mut rows = Vec::new();
-    for (i, line) in lines.enumerate().filter(|(_, l)| !l.is_empty()) {
-        let v: Vec<&str> = line.split(',').collect();
-        let field = |k: usize| {
-            v.get(k)
-                .copied()
-                .ok_or_else(|| format!("{} line {}: too few fields", csv.display(), i + 2))
-        };
-        let num = |k: usize| -> Result<f64, String> {
-            field(k)?
-                .parse()
-                .map_err(|e| format!("{} line {}: {e}", csv.display(), i + 2))
-        };
+    for row in &t.rows {
         rows.push(ChartRow {
-            material: field(m)?.to_string(),
-            seed: field(s)?
-                .parse()
-                .map_err(|e| format!("{} line {}: seed: {e}", csv.display(), i + 2))?,
-            holding_force: num(h)?,
-            continuum: num(c)?,
-            continuum_cap: cap.map_or(Ok(f64::NAN), num)?,
+            material: t.field(row, m)?.to_string(),
+            seed: t.parse(row, s)?,
+            holding_force: t.parse(row, h)?,
+            continuum: t.parse(row, c)?,
+            continuum_cap: cap.map_or(Ok(f64::NAN), |k| t.parse(row, k))?,
         });
     }
     Ok(rows)
@@ -922,14 +958,68 @@ fn sweep_csv(rows: &[SweepRow], fit: Option<(f64, f64)>) -> Result<String, std::
     Ok(csv)
 }
 
-/// The hyperbolic fit F = a / E + b over the valid rows (None for fewer than two).
-fn sweep_fit(rows: &[SweepRow]) -> Option<(f64, f64)> {
-    let valid: Vec<(f64, f64)> = rows
+/// What the Fig. 10 chart needs of one modulus (from a result or read back from `data.csv`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct SweepPoint {
+    /// Pa.
+    youngs_modulus: f64,
+    /// N.
+    holding_force: f64,
+    valid: bool,
+    /// Eq. 8 over the hemisphere, N.
+    continuum: f64,
+}
+
+impl SweepPoint {
+    fn of(r: &SweepRow) -> Self {
+        SweepPoint {
+            youngs_modulus: r.0,
+            holding_force: r.1.holding_force,
+            valid: r.1.valid(),
+            continuum: r.1.continuum_holding_force,
+        }
+    }
+}
+
+/// Reads the chart points back from a sweep `data.csv`.
+fn read_sweep_points(csv: &Path) -> Result<Vec<SweepPoint>, Box<dyn std::error::Error>> {
+    let t = CsvTable::read(csv)?;
+    let (e, h, v, c) = (
+        t.col("youngs_modulus_pa")?,
+        t.col("holding_force_n")?,
+        t.col("valid")?,
+        t.col("continuum_holding_force_n")?,
+    );
+    let mut points = Vec::new();
+    for row in &t.rows {
+        points.push(SweepPoint {
+            youngs_modulus: t.parse(row, e)?,
+            holding_force: t.parse(row, h)?,
+            valid: t.parse::<u8>(row, v)? == 1,
+            continuum: t.parse(row, c)?,
+        });
+    }
+    Ok(points)
+}
+
+/// The hyperbolic fit F = a / E + b over the valid points (None for fewer than two).
+fn sweep_fit(points: &[SweepPoint]) -> Option<(f64, f64)> {
+    let valid: Vec<(f64, f64)> = points
         .iter()
-        .filter(|r| r.1.valid())
-        .map(|r| (r.0, r.1.holding_force))
+        .filter(|p| p.valid)
+        .map(|p| (p.youngs_modulus, p.holding_force))
         .collect();
     super::studies::fit_hyperbola(&valid)
+}
+
+/// `jamgrip holding-force-sweep --plot-only`: redraws `out/plot.png` from `out/data.csv`.
+pub fn redraw_sweep(out: &Path, fidelity: Fidelity) -> Res {
+    super::studies::register_font()?;
+    let points = read_sweep_points(&out.join("data.csv"))?;
+    let png = out.join("plot.png");
+    draw_sweep(&png, &points, sweep_fit(&points), points.len(), fidelity)?;
+    println!("plot: {}", png.display());
+    Ok(())
 }
 
 /// The modulus of sweep task `k` of `points` (Pa): log spaced over [1e6, 1e10], the stiffest
@@ -998,20 +1088,22 @@ pub fn holding_force_sweep(
         |so_far| {
             let mut rows: Vec<SweepRow> = so_far.iter().flatten().cloned().collect();
             sorted(&mut rows);
-            let fit = sweep_fit(&rows);
+            let chart: Vec<SweepPoint> = rows.iter().map(SweepPoint::of).collect();
+            let fit = sweep_fit(&chart);
             if let Err(e) = sweep_csv(&rows, fit)
                 .map_err(|e| e.to_string())
                 .and_then(|csv| std::fs::write(&csv_path, csv).map_err(|e| e.to_string()))
             {
                 say(&format!("warning: cannot write {}: {e}", csv_path.display()));
             }
-            if let Err(e) = draw_sweep(&png, &rows, fit, points, fidelity) {
+            if let Err(e) = draw_sweep(&png, &chart, fit, points, fidelity) {
                 say(&format!("warning: cannot draw the chart: {e}"));
             }
         },
     )?;
     sorted(&mut rows);
-    let fit = sweep_fit(&rows);
+    let chart: Vec<SweepPoint> = rows.iter().map(SweepPoint::of).collect();
+    let fit = sweep_fit(&chart);
     std::fs::write(&csv_path, sweep_csv(&rows, fit)?)?;
     if let Some((a, b)) = fit {
         println!("fit: F = {a:.6e} / E + {b:.6}");
@@ -1049,25 +1141,26 @@ pub fn holding_force_sweep(
         );
     }
     println!("sweep_wall_time_s: {:.1}", started.elapsed().as_secs_f64());
-    draw_sweep(&png, &rows, fit, points, fidelity)?;
+    draw_sweep(&png, &chart, fit, points, fidelity)?;
     println!("csv: {}", csv_path.display());
     println!("plot: {}", png.display());
     Ok(())
 }
 
-/// The Fig. 10 chart of the sweep rows so far: holding force against E at the DEM's scale, the
-/// fit, Eq. 8 drawn when within 3 x the largest DEM force and only named otherwise.
+/// The Fig. 10 chart of the sweep points so far: holding force against E at the DEM's scale,
+/// the fit over the range of E it was fitted to, Eq. 8 drawn when within 3 x the largest DEM
+/// force and only named otherwise.
 fn draw_sweep(
     png: &Path,
-    rows: &[SweepRow],
+    rows: &[SweepPoint],
     fit: Option<(f64, f64)>,
     points: usize,
     fidelity: Fidelity,
 ) -> Res {
     let root = BitMapBackend::new(png, (900, 620)).into_drawing_area();
     root.fill(&WHITE)?;
-    let cont = rows.first().map_or(0.0, |r| r.1.continuum_holding_force);
-    let top = chart_top(cont, rows.iter().map(|r| r.1.holding_force));
+    let cont = rows.first().map_or(0.0, |r| r.continuum);
+    let top = chart_top(cont, rows.iter().map(|r| r.holding_force));
     let done = if rows.len() == points {
         String::new()
     } else {
@@ -1108,28 +1201,34 @@ fn draw_sweep(
         .label(eq8)
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], green));
     if let Some((a, b)) = fit {
-        let (l0, l1) = (6.0f64, 10.3f64);
+        // Over the valid moduli only: below them the fit says nothing.
+        let valid_e = rows.iter().filter(|r| r.valid).map(|r| r.youngs_modulus);
+        let (lo, hi) = valid_e.fold((f64::INFINITY, 0.0f64), |(lo, hi), e| {
+            (lo.min(e), hi.max(e))
+        });
         chart
             .draw_series(LineSeries::new(
-                super::studies::hyperbola_curve(a, b, l0, l1, top),
+                super::studies::hyperbola_curve(a, b, lo.log10(), hi.log10(), top),
                 RGBColor(120, 120, 120).stroke_width(2),
             ))?
-            .label(format!("fit F = {a:.3e} / E + {b:.3}"))
+            .label(format!(
+                "fit F = {a:.3e} / E + {b:.3} (valid runs, {lo:.0e}-{hi:.0e} Pa)"
+            ))
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(120, 120, 120)));
     }
     chart
         .draw_series(
             rows.iter()
-                .filter(|r| r.1.valid())
-                .map(|r| Circle::new((r.0, r.1.holding_force), 6, BLUE.filled())),
+                .filter(|r| r.valid)
+                .map(|r| Circle::new((r.youngs_modulus, r.holding_force), 6, BLUE.filled())),
         )?
         .label("valid runs")
         .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
     chart
         .draw_series(
             rows.iter()
-                .filter(|r| !r.1.valid())
-                .map(|r| Cross::new((r.0, r.1.holding_force), 7, RED.stroke_width(2))),
+                .filter(|r| !r.valid)
+                .map(|r| Cross::new((r.youngs_modulus, r.holding_force), 7, RED.stroke_width(2))),
         )?
         .label("flagged: overlap beyond the valid range, failure or not released")
         .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
@@ -1156,6 +1255,43 @@ mod tests {
         // Within 3 x: Eq. 8 sets the scale; all zero: at least 0.1 N.
         assert!((chart_top(1.5, [0.2, 0.6].into_iter()) - 1.875).abs() < 1e-12);
         assert!((chart_top(13.95, [0.0].into_iter()) - 0.125).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sweep_points_read_back_by_column_name() {
+        let dir = std::env::temp_dir().join(format!("jamgrip-sweep-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("data.csv");
+        std::fs::write(
+            &csv,
+            "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n,steps\n\
+             1e7,0.000000,0,13.947001,103398\n1e8,0.121472,1,13.947001,231217\n\n",
+        )
+        .unwrap();
+        let points = read_sweep_points(&csv).unwrap();
+        println!("{points:?}");
+        assert_eq!(points.len(), 2);
+        assert_eq!(
+            points[1],
+            SweepPoint {
+                youngs_modulus: 1e8,
+                holding_force: 0.121472,
+                valid: true,
+                continuum: 13.947001
+            }
+        );
+        assert!(!points[0].valid);
+        std::fs::write(&csv, "youngs_modulus_pa,holding_force_n\n1e7,0\n").unwrap();
+        let e = read_sweep_points(&csv).unwrap_err().to_string();
+        assert!(e.contains("`valid`"), "{e}");
+        std::fs::write(
+            &csv,
+            "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n\n1e7,x,0,13.9\n",
+        )
+        .unwrap();
+        let e = read_sweep_points(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("holding_force_n"), "{e}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

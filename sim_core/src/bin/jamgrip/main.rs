@@ -260,6 +260,9 @@ enum Command {
         threads: usize,
         #[arg(long, default_value = "results/holding-force-sweep")]
         out: PathBuf,
+        /// Only redraw --out/plot.png from --out/data.csv (no runs).
+        #[arg(long)]
+        plot_only: bool,
         /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
         /// better than 1 job of 2 threads).
         #[arg(long, default_value_t = 1)]
@@ -409,7 +412,11 @@ fn main() -> ExitCode {
             out,
             jobs,
             packing_dir,
+            plot_only,
         } => gripper_level(&scene, fidelity).and_then(|f| {
+            if plot_only {
+                return grip_studies::redraw_sweep(&out, f);
+            }
             let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
             grip_studies::holding_force_sweep(&scene, f, points, &runner, &out)
         }),
