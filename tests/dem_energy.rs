@@ -17,12 +17,12 @@ const SPACING: f64 = 0.003;
 
 /// 1000 spheres on a jittered lattice in a closed box, random velocities up to 0.5 m/s.
 fn gas(dt_fraction: f64, seed: u64, threads: usize) -> DemWorld {
-    gas_of(dt_fraction, seed, threads, E, 1.0)
+    gas_of(dt_fraction, seed, threads, 1.0)
 }
 
-/// [`gas`] of spheres of modulus `e` (Pa), velocity components uniform in +-speed/2 (m/s).
-fn gas_of(dt_fraction: f64, seed: u64, threads: usize, e: f64, speed: f64) -> DemWorld {
-    let m = material(e, NU, 1.0, 0.0, RHO);
+/// [`gas`] with velocity components uniform in +-speed/2 (m/s).
+fn gas_of(dt_fraction: f64, seed: u64, threads: usize, speed: f64) -> DemWorld {
+    let m = material(E, NU, 1.0, 0.0, RHO);
     let mut rng = TestRng::new(seed);
     let mut p = Particles::default();
     for ix in 0..SIDE {
@@ -75,6 +75,7 @@ fn gas_of(dt_fraction: f64, seed: u64, threads: usize, e: f64, speed: f64) -> De
 /// What one 1e5-step run of a gas measured: relative energy change at the end, least-squares
 /// trend over the run, largest instantaneous error, contacts summed over the 100 samples.
 struct Drift {
+    time_step: f64,
     final_rel: f64,
     trend: f64,
     worst: f64,
@@ -104,6 +105,7 @@ fn drift_over_1e5_steps(mut w: DemWorld) -> Drift {
     let slope = samples.iter().map(|s| (s.0 - mx) * (s.1 - my)).sum::<f64>()
         / samples.iter().map(|s| (s.0 - mx).powi(2)).sum::<f64>();
     Drift {
+        time_step: w.time_step(),
         final_rel: samples.last().expect("samples").1,
         trend: slope * 100.0,
         worst: samples.iter().map(|s| s.1.abs()).fold(0.0, f64::max),
@@ -127,11 +129,10 @@ fn drift_over_1e5_steps(mut w: DemWorld) -> Drift {
 /// are counted), and the faster one's spread is measured and printed, not asserted.
 #[test]
 fn undamped_gas_conserves_energy_over_1e5_steps() {
-    let dt = gas_of(0.1, 1, 1, E, 0.2).time_step();
     let run = |speed: f64| -> Vec<Drift> {
         std::thread::scope(|s| {
             let jobs: Vec<_> = (1..=4u64)
-                .map(|seed| s.spawn(move || drift_over_1e5_steps(gas_of(0.1, seed, 1, E, speed))))
+                .map(|seed| s.spawn(move || drift_over_1e5_steps(gas_of(0.1, seed, 1, speed))))
                 .collect();
             jobs.into_iter()
                 .map(|j| j.join().expect("gas thread"))
@@ -143,10 +144,11 @@ fn undamped_gas_conserves_energy_over_1e5_steps() {
     for (label, drifts) in [("+-0.1 m/s", &slow), ("+-0.5 m/s", &fast)] {
         for (k, d) in drifts.iter().enumerate() {
             println!(
-                "1000 spheres, velocities {label}, seed {}, 1e5 steps at 0.1 dt_R = {dt:.3e} s: \
+                "1000 spheres, velocities {label}, seed {}, 1e5 steps at 0.1 dt_R = {:.3e} s: \
                  drift final {:.3e}, fitted trend {:.3e} (tolerance 1e-4 at +-0.1 m/s); worst \
                  instantaneous {:.3e} (bound 2e-4); contacts summed over samples {}",
                 k + 1,
+                d.time_step,
                 d.final_rel,
                 d.trend,
                 d.worst,
