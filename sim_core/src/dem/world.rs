@@ -1228,14 +1228,23 @@ fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> K
             let rj = inp.radius[j];
             let rs = ri + rj;
             let dist2 = d.norm_squared();
-            if dist2 >= rs * rs {
-                *touch = 0;
-                continue;
-            }
+            // NOTE: branch on last step's flag first, then on the distance. Whether a listed
+            // pair touches is random from pair to pair, so one of these two branches is
+            // mispredicted about once per row; the flag is one load away and resolves that
+            // branch early, while the distance test resolves some 20 cycles later. Within each
+            // side the distance test almost always agrees with the flag (a contact lasts tens
+            // of steps). The same arithmetic either way, so the states are bit-identical to
+            // testing the distance first; measured +5.8 % on the bench box (README).
             if *touch == 0 {
+                if dist2 >= rs * rs {
+                    continue;
+                }
                 // A new contact starts with no tangential displacement.
                 *xi_t = Vec3::zeros();
                 *touch = 1;
+            } else if dist2 >= rs * rs {
+                *touch = 0;
+                continue;
             }
             let dist = dist2.sqrt();
             let n = d * (1.0 / dist);
