@@ -1229,12 +1229,13 @@ fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> K
             let rs = ri + rj;
             let dist2 = d.norm_squared();
             // NOTE: branch on last step's flag first, then on the distance. Whether a listed
-            // pair touches is random from pair to pair, so one of these two branches is
-            // mispredicted about once per row; the flag is one load away and resolves that
-            // branch early, while the distance test resolves some 20 cycles later. Within each
-            // side the distance test almost always agrees with the flag (a contact lasts tens
-            // of steps). The same arithmetic either way, so the states are bit-identical to
-            // testing the distance first; measured +5.8 % on the bench box (README).
+            // pair touches is random from pair to pair, so the first of these branches is
+            // often mispredicted. The flag is one load away and resolves it early; the
+            // distance test resolves only after the partner's position is loaded and the
+            // squared distance summed. Within each side the distance test almost always agrees
+            // with the flag (a contact lasts tens of steps). The arithmetic is the same either
+            // way, so the states are bit-identical to testing the distance first; measured
+            // +5.8 % on the bench box (README, "Against LIGGGHTS").
             if *touch == 0 {
                 if dist2 >= rs * rs {
                     continue;
