@@ -19,6 +19,10 @@ const SPACING: f64 = 0.0046;
 const JITTER: f64 = 0.0002;
 /// Layers of the bench box (5200 spheres, 21 x 21 per layer).
 const LAYERS: f64 = 11.8;
+/// Gap between a side wall and the edge of the lattice's first cell, m: the first centre sits
+/// 1.7 mm + 2.3 mm = 4 mm from the wall, so a sphere (r = 2 mm) starts at least 1.8 mm clear
+/// of it (the jitter moves it by up to 0.2 mm).
+const WALL_MARGIN: f64 = 0.0017;
 
 /// The four files of one box, ready to be written.
 #[derive(Debug)]
@@ -48,7 +52,7 @@ fn generate_from(template: &str, n: usize, seed: u64) -> Result<BoxFiles, String
         return Err("--particles = 0 is out of range: valid range is [1, inf)".into());
     }
     let per_side = ((n as f64 / LAYERS).sqrt().round() as usize).max(1);
-    let half = 0.5 * (per_side as f64 * SPACING + 0.0034);
+    let half = 0.5 * per_side as f64 * SPACING + WALL_MARGIN;
     let scene_yaml = move_side_walls(template, half)?;
 
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
@@ -67,8 +71,8 @@ fn generate_from(template: &str, n: usize, seed: u64) -> Result<BoxFiles, String
             k / (per_side * per_side),
         );
         let mut c = [
-            -half + 0.0017 + (ix as f64 + 0.5) * SPACING,
-            -half + 0.0017 + (iy as f64 + 0.5) * SPACING,
+            -half + WALL_MARGIN + (ix as f64 + 0.5) * SPACING,
+            -half + WALL_MARGIN + (iy as f64 + 0.5) * SPACING,
             0.0046 + iz as f64 * SPACING,
         ];
         for x in &mut c {
