@@ -1235,7 +1235,7 @@ fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> K
             // squared distance summed. Within each side the distance test almost always agrees
             // with the flag (a contact lasts tens of steps). The arithmetic is the same either
             // way, so the states are bit-identical to testing the distance first; measured
-            // +5.8 % on the bench box (README, "Against LIGGGHTS").
+            // +5.7 % on the bench box (README, "Against LIGGGHTS").
             if *touch == 0 {
                 if dist2 >= rs * rs {
                     continue;

@@ -330,7 +330,7 @@ fn main() -> ExitCode {
             particles,
             seed,
             out,
-        } => make_box::make_box(particles, seed, &out),
+        } => make_box::make_box(particles, seed, &out).map(|_| ()),
         Command::Continuum {
             r_in,
             r_out,

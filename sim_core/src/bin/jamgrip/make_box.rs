@@ -158,9 +158,9 @@ run 5000\nrun 40000\n",
     )
 }
 
-/// Generates the box and writes its four files into `out` (created). On an error nothing is
-/// written.
-pub fn make_box(n: usize, seed: u64, out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+/// Generates the box and writes its four files into `out` (created); returns what it wrote.
+/// On an error nothing is written.
+pub fn make_box(n: usize, seed: u64, out: &Path) -> Result<BoxFiles, Box<dyn std::error::Error>> {
     let files = generate(n, seed)?;
     std::fs::create_dir_all(out)?;
     std::fs::write(out.join("box_positions.csv"), &files.positions_csv)?;
@@ -170,7 +170,7 @@ pub fn make_box(n: usize, seed: u64, out: &Path) -> Result<(), Box<dyn std::erro
     println!("particles: {n}");
     println!("half_width_m: {:.6}", files.half_width);
     println!("directory: {}", out.display());
-    Ok(())
+    Ok(files)
 }
 
 #[cfg(test)]
@@ -181,8 +181,7 @@ mod tests {
     fn load(n: usize, seed: u64, tag: &str) -> (BoxFiles, BoxScene) {
         let dir = std::env::temp_dir().join(format!("jamgrip-box-{tag}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        make_box(n, seed, &dir).expect("box written");
-        let files = generate(n, seed).expect("box generated");
+        let files = make_box(n, seed, &dir).expect("box written");
         let scene = BoxScene::load(&dir.join("box.yaml")).expect("box scene loads");
         let _ = std::fs::remove_dir_all(&dir);
         (files, scene)
