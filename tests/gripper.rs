@@ -203,6 +203,27 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
         .signal
         .iter()
         .all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
+    // The contact profile before the pull is the load of the last evacuation period, which the
+    // first sample of the pull reads: its bands sum to that reading.
+    let before = r.profile_before_pull.expect("a profile before the pull");
+    let first_pull = r.signal.iter().find(|s| s.phase == Phase::Pull).unwrap();
+    let banded: f64 = before.force_z.iter().sum();
+    println!(
+        "profile before the pull (t = {:.4} s): bands sum to {banded:.6} N against the reading \
+         {:.6} N; normal force by band {:?} N",
+        before.time, first_pull.force_z, before.normal_force
+    );
+    assert!((banded + first_pull.force_z).abs() <= 1e-9 * (1.0 + first_pull.force_z.abs()));
+    assert!(before.normal_force.iter().all(|f| f.is_finite() && *f >= 0.0));
+    assert_eq!(before.time, first_pull.time);
+    match r.profile_at_holding_force {
+        Some(p) => {
+            let held = p.force_z.iter().sum::<f64>();
+            println!("profile at the holding force: {held:.6} N against {:.6} N", r.holding_force);
+            assert!((held - r.holding_force).abs() <= 1e-9 * (1.0 + r.holding_force));
+        }
+        None => assert_eq!(r.holding_force, 0.0, "a holding force has its profile"),
+    }
 }
 
 /// The coarse glass fill of seed 3 folds its bag through itself under the vacuum (README,

@@ -309,6 +309,7 @@ fn kinematic_sphere_load_balances_the_membrane() {
         velocity: Vec3::zeros(),
         radius: 0.0199,
         material: 0,
+        touches_spheres: true,
     };
     let contacts = table(vec![
         material(2.8e9, 0.38, 0.67, 1.2, 1000.0),
@@ -409,6 +410,7 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
             velocity: Vec3::new(0.0, 0.0, 0.01),
             radius: 0.008,
             material: 2,
+            touches_spheres: true,
         };
         let contacts = table(vec![
             material(1e8, 0.245, 0.5, 0.16, 2500.0),
@@ -492,4 +494,66 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
         a.len()
     );
     assert_eq!(differing, 0);
+}
+
+/// The membrane has no thickness: a grain pressed onto its inside and an object pressed onto
+/// its outside at the same spot overlap through it. With `touches_spheres` they then touch,
+/// with the grain's friction; without it, the object's only contacts are the membrane's
+/// triangles (README, "Contacts through the membrane").
+#[test]
+fn an_object_reaches_grains_through_the_membrane_only_if_it_touches_spheres() {
+    let bag_r = 0.02;
+    let (r, big_r) = (0.002, 0.008);
+    let build = |touches_spheres: bool| {
+        let m = Membrane::new(&spec(bag_r, 2, EvacuatedSide::Inside), 1, "bag").unwrap();
+        let lowest = m
+            .positions()
+            .iter()
+            .copied()
+            .fold(Vec3::new(0.0, 0.0, f64::INFINITY), |a, x| if x.z < a.z { x } else { a });
+        // The grain 0.2 mm into the lowest vertex from inside, the object 0.2 mm from outside.
+        let mut particles = Particles::default();
+        particles.push(lowest + Vec3::new(0.0, 0.0, r - 2e-4), r, 2500.0, 0);
+        let object = KinematicSphere {
+            center: lowest - Vec3::new(0.0, 0.0, big_r - 2e-4),
+            velocity: Vec3::zeros(),
+            radius: big_r,
+            material: 2,
+            touches_spheres,
+        };
+        let contacts = table(vec![
+            material(1e8, 0.245, 0.5, 0.16, 2500.0),
+            material(1.25e6, 0.33, 0.926, 1.16, 1000.0),
+            material(2.8e9, 0.38, 0.67, 1.2, 7800.0),
+        ]);
+        DemWorld::with_boundaries(
+            particles,
+            vec![],
+            vec![m],
+            vec![object],
+            contacts,
+            no_gravity(),
+        )
+        .unwrap()
+    };
+    let (through, apart) = (build(true), build(false));
+    let (lt, la) = (through.object_loads()[0], apart.object_loads()[0]);
+    println!(
+        "object contacts: {} touching spheres (normal forces {:.4} N), {} not ({:.4} N); the \
+         grain's force {:.4} N against {:.4} N",
+        lt.contacts,
+        lt.normal_force_sum,
+        la.contacts,
+        la.normal_force_sum,
+        through.particles().force[0].norm(),
+        apart.particles().force[0].norm()
+    );
+    // The same triangles touch the object either way; with spheres, the grain is one more.
+    assert!(la.contacts > 0, "the object touches the membrane");
+    assert_eq!(lt.contacts, la.contacts + 1);
+    // The overlap through the membrane is 0.4 mm, and the grain contact is the stiffer one.
+    assert!(lt.normal_force_sum > 2.0 * la.normal_force_sum);
+    // Without it the grain feels only the membrane, which pushes it up, into the bag.
+    let f = apart.particles().force[0];
+    assert!(f.z > 0.0 && f.z > 10.0 * f.x.abs().max(f.y.abs()), "grain force {f:?}");
 }

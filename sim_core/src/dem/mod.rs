@@ -18,7 +18,7 @@ mod world;
 /// 3-vector of f64 used throughout the core (m, m/s, N, ...).
 pub type Vec3 = nalgebra::Vector3<f64>;
 
-pub use kinematic::{KinematicSphere, SphereLoad};
+pub use kinematic::{KinematicSphere, SphereLoad, LOAD_BANDS};
 pub use material::{
     ContactTable, ContactVariant, Material, MaterialId, MaterialSpec, PairConstants, PairOverride,
 };

@@ -15,6 +15,64 @@ pub use process::{
 
 pub use crate::fidelity::Fidelity;
 
+use crate::dem::{SphereLoad, LOAD_BANDS};
+
+/// Where the gripper presses the object: its contact load by bands of polar angle, 10 degrees
+/// each from the object's top (the pole facing the mount; [`SphereLoad::band_of`]), averaged
+/// over one control period. The continuum model puts the counterpressure p_c (Eq. 3) on every
+/// band of the wrapped cap; this is what the DEM puts there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactProfile {
+    /// End of the control period, s.
+    pub time: f64,
+    /// The phase the period ran in (set by the grip process; `None` from a rig driven from
+    /// outside, such as the `gripper_sim` node).
+    pub phase: Option<Phase>,
+    /// Object radius, m (for the band areas).
+    pub object_radius: f64,
+    /// Normal-force magnitudes on each band, N.
+    pub normal_force: [f64; LOAD_BANDS],
+    /// z component of the contact force on the object from each band, N (positive: up, into
+    /// the gripper, i.e. holding the object against the stage; the load cell reads minus their
+    /// sum).
+    pub force_z: [f64; LOAD_BANDS],
+    /// Of `force_z`, the part of the friction (tangential) forces, N.
+    pub friction_z: [f64; LOAD_BANDS],
+}
+
+impl ContactProfile {
+    /// No contact, for an object of `object_radius` (m), at `time` (s).
+    pub fn empty(time: f64, object_radius: f64) -> Self {
+        ContactProfile {
+            time,
+            phase: None,
+            object_radius,
+            normal_force: [0.0; LOAD_BANDS],
+            force_z: [0.0; LOAD_BANDS],
+            friction_z: [0.0; LOAD_BANDS],
+        }
+    }
+
+    /// Adds `load` (one step's) with weight `w` (1 / steps of the period, for the mean).
+    pub fn add(&mut self, load: &SphereLoad, w: f64) {
+        for k in 0..LOAD_BANDS {
+            self.normal_force[k] += w * load.band_normal_force[k];
+            self.force_z[k] += w * load.band_force_z[k];
+            self.friction_z[k] += w * load.band_friction_z[k];
+        }
+    }
+
+    /// Mean contact pressure on band `k`, Pa.
+    pub fn pressure(&self, k: usize) -> f64 {
+        self.normal_force[k] / SphereLoad::band_area(self.object_radius, k)
+    }
+
+    /// Polar angles bounding band `k`, degrees.
+    pub fn band_degrees(k: usize) -> (f64, f64) {
+        (10.0 * k as f64, 10.0 * (k + 1) as f64)
+    }
+}
+
 /// One sample of the load-cell signal.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GripSample {
@@ -87,6 +145,14 @@ pub struct GripResult {
     pub consolidation_steps: u64,
     /// The failure that stopped the run, if one did.
     pub failure: Option<String>,
+    /// The contact profile on the object over the last control period before the pull (the
+    /// evacuated grip, before the stage moves), and over the period of the holding force (the
+    /// largest pull); `None` at the analytic fidelity or when the cycle did not get there.
+    pub profile_before_pull: Option<ContactProfile>,
+    pub profile_at_holding_force: Option<ContactProfile>,
+    /// The profile of every control period from the start of the evacuation on (empty at the
+    /// analytic fidelity).
+    pub profiles: Vec<ContactProfile>,
 }
 
 impl GripResult {
@@ -134,6 +200,9 @@ impl GripResult {
             settled_membrane_strain: None,
             consolidation_steps: 0,
             failure: None,
+            profile_before_pull: None,
+            profile_at_holding_force: None,
+            profiles: Vec::new(),
         }
     }
 

@@ -37,8 +37,8 @@ use crate::dem::{
 use crate::error::{check_positive, check_range, ConfigError};
 use crate::fidelity::Recipe;
 use crate::grip::{
-    run_analytic, AnalyticGripper, Fidelity, GripCycle, GripProcessSpec, GripResult, GripSample,
-    Measurement, Phase,
+    run_analytic, AnalyticGripper, ContactProfile, Fidelity, GripCycle, GripProcessSpec,
+    GripResult, GripSample, Measurement, Phase,
 };
 use crate::membrane::{EvacuatedSide, Membrane, MembraneSpec};
 
@@ -103,6 +103,15 @@ pub struct GripperSpec {
     /// model: the object's load does not include Δp over the sealed patch.
     #[serde(default)]
     pub suction: bool,
+    /// Whether the object touches the grains directly. The bag's membrane has no thickness, so
+    /// a grain pressed onto its inside and the object pressed onto its outside overlap through
+    /// it wherever both press on the same spot; that contact then takes the grains' friction
+    /// (Table 1's 0.16, below the critical 2/pi) and carries most of the load, being stiffer
+    /// than the membrane's. In the bag the membrane lies between them, and the paper's model
+    /// has the object touch the membrane's wall elements only. Default `false`; `true` gives
+    /// the scenes as they were before (README, "Contacts through the membrane").
+    #[serde(default)]
+    pub object_touches_grains: bool,
     /// The membrane's rest state once the fill has settled. `null` keeps the rest lengths of
     /// the bag as built, which the settled fill stretches a little (mean spring strain 0.6 %
     /// in the EPS scene, 2.3 % in the glass one). A value s makes the settled shape the rest
@@ -530,6 +539,7 @@ impl GripperSpec {
             velocity: Vec3::zeros(),
             radius: self.object_radius,
             material: OBJECT,
+            touches_spheres: self.object_touches_grains,
         };
         let settings = DemSettings {
             time_step: self.time_step,
@@ -662,6 +672,11 @@ impl GripperSpec {
         let mut force_z = 0.0;
         let mut in_contact = false;
         let mut dp = -self.process.fluidize_overpressure;
+        // The last period's profile, the one before the pull, and the one of the largest pull.
+        let mut profile: Option<ContactProfile> = None;
+        let mut profile_before_pull = None;
+        let mut profile_at_holding_force: Option<(f64, ContactProfile)> = None;
+        let mut profiles = Vec::new();
         while failure.is_none() && cycle.phase() != Phase::Done {
             let m = Measurement {
                 time: rig.world.time(),
@@ -669,7 +684,21 @@ impl GripperSpec {
                 force_z,
                 in_contact,
             };
+            // The cycle counts a reading towards the holding force once it is in the pull.
+            let counts_for_holding = cycle.phase() == Phase::Pull;
             let c = cycle.update(&m, period);
+            if cycle.phase() >= Phase::Pull && profile_before_pull.is_none() {
+                // The reading of the last evacuation period, on which the pull started.
+                profile_before_pull = profile;
+            }
+            if counts_for_holding {
+                // The profile of the period whose mean load the cycle just read.
+                if let Some(p) = profile.filter(|_| -force_z > 0.0) {
+                    if profile_at_holding_force.is_none_or(|(best, _)| -force_z > best) {
+                        profile_at_holding_force = Some((-force_z, p));
+                    }
+                }
+            }
             signal.push(GripSample {
                 time: m.time,
                 force_z,
@@ -687,6 +716,14 @@ impl GripperSpec {
                 Ok(load) => {
                     force_z = load.force_z;
                     in_contact = load.in_contact;
+                    let period_profile = ContactProfile {
+                        phase: Some(cycle.phase()),
+                        ..load.profile
+                    };
+                    profile = Some(period_profile);
+                    if cycle.phase() >= Phase::Evacuation {
+                        profiles.push(period_profile);
+                    }
                 }
                 Err(e) => failure = Some(e),
             }
@@ -716,6 +753,9 @@ impl GripperSpec {
             settled_membrane_strain: Some(rig.settled_membrane_strain),
             consolidation_steps: rig.consolidation_steps,
             failure,
+            profile_before_pull,
+            profile_at_holding_force: profile_at_holding_force.map(|(_, p)| p),
+            profiles,
             ..result
         }
     }
@@ -842,6 +882,8 @@ pub struct RigLoad {
     pub force_z: f64,
     /// The object touched the membrane during the period.
     pub in_contact: bool,
+    /// Where the contacts were over the period (mean by band of polar angle).
+    pub profile: ContactProfile,
 }
 
 impl GripperRig {
@@ -960,6 +1002,7 @@ impl GripperRig {
             .map_err(|e| e.to_string())?;
         let mut sum = 0.0;
         let mut in_contact = false;
+        let mut profile = ContactProfile::empty(0.0, self.object_radius);
         for k in 1..=steps {
             let dp_k = if k == steps {
                 dp
@@ -973,13 +1016,16 @@ impl GripperRig {
             let load = self.world.object_loads()[0];
             sum -= load.force.z;
             in_contact |= load.contacts > 0;
+            profile.add(&load, 1.0 / steps as f64);
         }
+        profile.time = self.world.time();
         if let Some(failure) = inverted_bag(&self.world, dp) {
             return Err(failure);
         }
         Ok(RigLoad {
             force_z: sum / steps as f64,
             in_contact,
+            profile,
         })
     }
 }

@@ -375,6 +375,11 @@ impl HollowSphereSpec {
             velocity: Vec3::zeros(),
             radius: self.inner_radius,
             material: 1,
+            // The inner membrane lies between it and the grains, as the bag does in the gripper
+            // (`GripperSpec::object_touches_grains`). Kept on here: this scene measures the
+            // normal pressure on the sphere, which the membrane passes on either way, and its
+            // committed results (Fig. 9) were made so. README, "Contacts through the membrane".
+            touches_spheres: true,
         };
         let settings = DemSettings {
             time_step: self.time_step,

@@ -119,6 +119,7 @@ pub fn pack_shell(spec: &ShellPackingSpec) -> Result<Packing, PackingError> {
             velocity: Vec3::zeros(),
             radius: r_in,
             material: 0,
+            touches_spheres: true,
         }]
     } else {
         Vec::new()

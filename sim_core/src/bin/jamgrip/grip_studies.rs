@@ -15,7 +15,8 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 
 use crate::packing_file;
-use sim_core::grip::{Fidelity, GripResult, Phase};
+use sim_core::dem::{SphereLoad, LOAD_BANDS};
+use sim_core::grip::{ContactProfile, Fidelity, GripResult, Phase};
 use sim_core::scene::{GripperSpec, Packing};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
@@ -314,9 +315,71 @@ pub fn print_result(r: &GripResult, wall: Wall) {
     if rtf.is_finite() {
         println!("real_time_factor: {rtf:.4}");
     }
+    for (name, profile) in [
+        ("before_pull", &r.profile_before_pull),
+        ("at_holding_force", &r.profile_at_holding_force),
+    ] {
+        if let Some(p) = profile {
+            let list = |f: &dyn Fn(usize) -> f64| {
+                (0..LOAD_BANDS)
+                    .map(|k| format!("{:.3}", f(k)))
+                    .collect::<Vec<_>>()
+                    .join(",")
+            };
+            println!("contact_profile_{name}_s: {:.6}", p.time);
+            println!(
+                "contact_pressure_{name}_kpa_by_10deg: {}",
+                list(&|k| p.pressure(k) / 1e3)
+            );
+            println!(
+                "contact_force_z_{name}_n_by_10deg: {}",
+                list(&|k| p.force_z[k])
+            );
+            println!(
+                "contact_friction_z_{name}_n_by_10deg: {}",
+                list(&|k| p.friction_z[k])
+            );
+        }
+    }
     if let Some(f) = &r.failure {
         println!("failure: {f}");
     }
+}
+
+/// The contact profiles of a result as CSV, one row per control period (from the start of the
+/// evacuation on) and band of polar angle from the object's top: the band's area, normal
+/// force, mean pressure, z force and its friction part. `marks` names the period before the
+/// pull (`before_pull`) and that of the holding force (`holding_force`).
+pub fn profile_csv(r: &GripResult) -> Result<String, std::fmt::Error> {
+    let mut csv = String::from(
+        "time_s,phase,mark,band,polar_from_deg,polar_to_deg,area_m2,normal_force_n,pressure_pa,\
+         force_z_n,friction_z_n\n",
+    );
+    for p in &r.profiles {
+        let mut marks = Vec::new();
+        if r.profile_before_pull.as_ref() == Some(p) {
+            marks.push("before_pull");
+        }
+        if r.profile_at_holding_force.as_ref() == Some(p) {
+            marks.push("holding_force");
+        }
+        let mark = marks.join("+");
+        for k in 0..LOAD_BANDS {
+            let (from, to) = ContactProfile::band_degrees(k);
+            writeln!(
+                csv,
+                "{:.6},{},{mark},{k},{from},{to},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
+                p.time,
+                p.phase.map_or("", Phase::name),
+                SphereLoad::band_area(p.object_radius, k),
+                p.normal_force[k],
+                p.pressure(k),
+                p.force_z[k],
+                p.friction_z[k]
+            )?;
+        }
+    }
+    Ok(csv)
 }
 
 /// `jamgrip grip`: one cycle; optionally the signal as CSV.
@@ -327,6 +390,7 @@ pub fn grip(
     threads: usize,
     signal: Option<&Path>,
     packing_file: Option<&Path>,
+    profile: Option<&Path>,
 ) -> Res {
     let mut spec = GripperSpec::load(scene)?;
     if let Some(e) = youngs {
@@ -361,6 +425,10 @@ pub fn grip(
         }
         std::fs::write(path, csv)?;
         println!("signal: {}", path.display());
+    }
+    if let Some(path) = profile {
+        std::fs::write(path, profile_csv(&r)?)?;
+        println!("contact_profile: {}", path.display());
     }
     Ok(())
 }

@@ -184,6 +184,10 @@ enum Command {
         /// and write it there, so runs that differ in anything else share one packing.
         #[arg(long)]
         packing: Option<PathBuf>,
+        /// Write the contact profile on the object (by 10-degree bands of polar angle: normal
+        /// force, pressure and z force, before the pull and at the holding force) to this CSV.
+        #[arg(long)]
+        profile: Option<PathBuf>,
     },
     /// The load-cell force through one grip cycle for soft and rigid particles, phases shaded
     /// (paper Fig. 2): CSV and PNG in --out.
@@ -366,6 +370,7 @@ fn main() -> ExitCode {
             threads,
             signal,
             packing,
+            profile,
         } => gripper_level(&scene, fidelity).and_then(|f| {
             grip_studies::grip(
                 &scene,
@@ -374,6 +379,7 @@ fn main() -> ExitCode {
                 threads,
                 signal.as_deref(),
                 packing.as_deref(),
+                profile.as_deref(),
             )
         }),
         Command::ForceSignal {

@@ -422,10 +422,7 @@ impl Boundaries {
         for task in rest.iter() {
             stats.merge(&task.stats);
             for (load, part) in self.loads.iter_mut().zip(&task.loads) {
-                load.force += part.force;
-                load.torque += part.torque;
-                load.normal_force_sum += part.normal_force_sum;
-                load.contacts += part.contacts;
+                load.merge(part);
             }
         }
         self.object_triangle_contacts(table, dt, &mut stats);
@@ -555,10 +552,8 @@ impl Boundaries {
                         relative_velocity: v_tri - obj.velocity,
                     };
                     let cf = hertz_mindlin(&c, &geom, &mut history[t], dt);
-                    load.force += cf.force_on_i;
+                    load.add_contact(&n, cf.force_on_i, cf.tangential_on_i, cf.normal_force);
                     load.torque += n.cross(&cf.tangential_on_i) * obj.radius;
-                    load.normal_force_sum += cf.normal_force.max(0.0);
-                    load.contacts += 1;
                     spread(&-cf.force_on_i, &w, tri, &mut m.force);
                     stats.object_contacts += 1;
                 }
@@ -741,6 +736,10 @@ fn sphere_object_contacts(
     let n_obj = objects.len();
     let stats = &mut scratch.stats;
     for (o, obj) in objects.iter().enumerate() {
+        if !obj.touches_spheres {
+            // Its flags stay clear (they start clear and nothing sets them).
+            continue;
+        }
         let load = &mut scratch.loads[o];
         for k in 0..force.len() {
             let i = first + k;
@@ -772,10 +771,9 @@ fn sphere_object_contacts(
             let cf = hertz_mindlin(c, &geom, &mut history[slot], dt);
             force[k] += cf.force_on_i;
             torque[k] += n.cross(&cf.tangential_on_i) * ri;
-            load.force -= cf.force_on_i;
+            // n points from the sphere to the object, so the contact lies at -n from its centre.
+            load.add_contact(&-n, -cf.force_on_i, -cf.tangential_on_i, cf.normal_force);
             load.torque += n.cross(&cf.tangential_on_i) * big_r;
-            load.normal_force_sum += cf.normal_force.max(0.0);
-            load.contacts += 1;
             stats.object_contacts += 1;
             let ratio = overlap / ri.min(big_r);
             if ratio > stats.max_ratio {
