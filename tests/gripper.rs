@@ -214,12 +214,18 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
         before.time, first_pull.force_z, before.normal_force
     );
     assert!((banded + first_pull.force_z).abs() <= 1e-9 * (1.0 + first_pull.force_z.abs()));
-    assert!(before.normal_force.iter().all(|f| f.is_finite() && *f >= 0.0));
+    assert!(before
+        .normal_force
+        .iter()
+        .all(|f| f.is_finite() && *f >= 0.0));
     assert_eq!(before.time, first_pull.time);
     match r.profile_at_holding_force {
         Some(p) => {
             let held = p.force_z.iter().sum::<f64>();
-            println!("profile at the holding force: {held:.6} N against {:.6} N", r.holding_force);
+            println!(
+                "profile at the holding force: {held:.6} N against {:.6} N",
+                r.holding_force
+            );
             assert!((held - r.holding_force).abs() <= 1e-9 * (1.0 + r.holding_force));
         }
         None => assert_eq!(r.holding_force, 0.0, "a holding force has its profile"),

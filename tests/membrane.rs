@@ -506,11 +506,17 @@ fn an_object_reaches_grains_through_the_membrane_only_if_it_touches_spheres() {
     let (r, big_r) = (0.002, 0.008);
     let build = |touches_spheres: bool| {
         let m = Membrane::new(&spec(bag_r, 2, EvacuatedSide::Inside), 1, "bag").unwrap();
-        let lowest = m
-            .positions()
-            .iter()
-            .copied()
-            .fold(Vec3::new(0.0, 0.0, f64::INFINITY), |a, x| if x.z < a.z { x } else { a });
+        let lowest =
+            m.positions()
+                .iter()
+                .copied()
+                .fold(Vec3::new(0.0, 0.0, f64::INFINITY), |a, x| {
+                    if x.z < a.z {
+                        x
+                    } else {
+                        a
+                    }
+                });
         // The grain 0.2 mm into the lowest vertex from inside, the object 0.2 mm from outside.
         let mut particles = Particles::default();
         particles.push(lowest + Vec3::new(0.0, 0.0, r - 2e-4), r, 2500.0, 0);
@@ -555,5 +561,8 @@ fn an_object_reaches_grains_through_the_membrane_only_if_it_touches_spheres() {
     assert!(lt.normal_force_sum > 2.0 * la.normal_force_sum);
     // Without it the grain feels only the membrane, which pushes it up, into the bag.
     let f = apart.particles().force[0];
-    assert!(f.z > 0.0 && f.z > 10.0 * f.x.abs().max(f.y.abs()), "grain force {f:?}");
+    assert!(
+        f.z > 0.0 && f.z > 10.0 * f.x.abs().max(f.y.abs()),
+        "grain force {f:?}"
+    );
 }

@@ -93,7 +93,10 @@ impl SphereLoad {
     /// Surface area of band `k` on a sphere of `radius` (m), m^2: 2 pi r^2 (cos a - cos b)
     /// between its polar angles a and b.
     pub fn band_area(radius: f64, k: usize) -> f64 {
-        let (a, b) = ((10.0 * k as f64).to_radians(), (10.0 * (k + 1) as f64).to_radians());
+        let (a, b) = (
+            (10.0 * k as f64).to_radians(),
+            (10.0 * (k + 1) as f64).to_radians(),
+        );
         2.0 * std::f64::consts::PI * radius * radius * (a.cos() - b.cos())
     }
 
@@ -120,7 +123,10 @@ mod tests {
         assert_eq!(at(89.9), 8);
         assert_eq!(at(90.1), 9);
         assert_eq!(at(180.0), LOAD_BANDS - 1);
-        assert_eq!(SphereLoad::band_of(&Vec3::new(f64::NAN, 0.0, f64::NAN)), LOAD_BANDS - 1);
+        assert_eq!(
+            SphereLoad::band_of(&Vec3::new(f64::NAN, 0.0, f64::NAN)),
+            LOAD_BANDS - 1
+        );
         let r = 0.01;
         let total: f64 = (0..LOAD_BANDS).map(|k| SphereLoad::band_area(r, k)).sum();
         let sphere = 4.0 * std::f64::consts::PI * r * r;
@@ -128,7 +134,10 @@ mod tests {
         assert!((total - sphere).abs() < 1e-12 * sphere);
         // Symmetric about the equator.
         for k in 0..LOAD_BANDS / 2 {
-            let (a, b) = (SphereLoad::band_area(r, k), SphereLoad::band_area(r, LOAD_BANDS - 1 - k));
+            let (a, b) = (
+                SphereLoad::band_area(r, k),
+                SphereLoad::band_area(r, LOAD_BANDS - 1 - k),
+            );
             assert!((a - b).abs() < 1e-12 * a, "band {k}: {a} against {b}");
         }
     }
@@ -141,9 +150,19 @@ mod tests {
         // A push on the top (force on the sphere downwards) and a friction pull on its side.
         let zero = Vec3::zeros();
         load.add_contact(&up, Vec3::new(0.0, 0.0, -2.0), zero, 2.0);
-        load.add_contact(&side, Vec3::new(-1.0, 0.0, 0.5), Vec3::new(0.0, 0.0, 0.5), 1.0);
+        load.add_contact(
+            &side,
+            Vec3::new(-1.0, 0.0, 0.5),
+            Vec3::new(0.0, 0.0, 0.5),
+            1.0,
+        );
         // tensile: no normal force
-        load.add_contact(&side, Vec3::new(0.0, 0.0, 0.25), Vec3::new(0.0, 0.0, 0.25), -3.0);
+        load.add_contact(
+            &side,
+            Vec3::new(0.0, 0.0, 0.25),
+            Vec3::new(0.0, 0.0, 0.25),
+            -3.0,
+        );
         assert_eq!(load.contacts, 3);
         assert_eq!(load.band_normal_force[0], 2.0);
         assert_eq!(load.band_normal_force[9], 1.0);
