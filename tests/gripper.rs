@@ -205,7 +205,7 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
         .all(|s| (0.0..=180.0).contains(&s.wrap_angle_deg)));
     // The contact profile before the pull is the load of the last evacuation period, which the
     // first sample of the pull reads: its bands sum to that reading.
-    let before = r.profile_before_pull.expect("a profile before the pull");
+    let before = r.profile_before_pull().expect("a profile before the pull");
     let first_pull = r.signal.iter().find(|s| s.phase == Phase::Pull).unwrap();
     let banded: f64 = before.force_z.iter().sum();
     println!(
@@ -219,7 +219,7 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
         .iter()
         .all(|f| f.is_finite() && *f >= 0.0));
     assert_eq!(before.time, first_pull.time);
-    match r.profile_at_holding_force {
+    match r.profile_at_holding_force() {
         Some(p) => {
             let held = p.force_z.iter().sum::<f64>();
             println!(
@@ -427,4 +427,36 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
         base.default_fidelity = Fidelity::Full;
         assert_eq!(base, cup, "{plain} with the cup edits");
     }
+}
+
+/// The coarse cup scene holds the object, so its cycle has a profile at the holding force:
+/// the bands of that period sum to the holding force, and the lift is carried by friction
+/// beyond what the grains' own friction (0.16) could give, i.e. by the membrane's (1.16). (The
+/// object touches only the membrane by default; the test that it cannot reach the grains
+/// through it is in `tests/membrane.rs`. With the old contacts this coarse cycle holds by the
+/// membrane's friction too, 1.0 of the normal force at its holding force on 2 threads.)
+#[test]
+fn the_coarse_cup_grips_holding_profile_sums_to_the_holding_force() {
+    let spec = scene("gripper_eps_cup.yaml");
+    assert!(!spec.object_touches_grains);
+    let r = spec.grip(Fidelity::Coarse, 2, &mut |_, _| {}).unwrap();
+    let p = r
+        .profile_at_holding_force()
+        .expect("the coarse cup scene holds");
+    let normal: f64 = p.normal_force.iter().sum();
+    let friction: f64 = p.friction_z.iter().sum();
+    let lift: f64 = p.force_z.iter().sum();
+    println!(
+        "coarse cup: holding {:.4} N; at it (t = {:.4} s) normal force {normal:.4} N, friction's \
+         z force {friction:.4} N ({:.3} of it; grains alone: at most 0.16), bands sum {lift:.6} N",
+        r.holding_force,
+        p.time,
+        friction / normal
+    );
+    assert!(r.holding_force > 0.0 && r.failure.is_none());
+    assert!((lift - r.holding_force).abs() <= 1e-9 * (1.0 + r.holding_force));
+    assert!(
+        friction > 0.16 * normal,
+        "friction {friction} N against 0.16 x {normal} N"
+    );
 }

@@ -90,13 +90,16 @@ impl SphereLoad {
         }
     }
 
+    /// Polar angles bounding band `k`, degrees.
+    pub fn band_degrees(k: usize) -> (f64, f64) {
+        (10.0 * k as f64, 10.0 * (k + 1) as f64)
+    }
+
     /// Surface area of band `k` on a sphere of `radius` (m), m^2: 2 pi r^2 (cos a - cos b)
     /// between its polar angles a and b.
     pub fn band_area(radius: f64, k: usize) -> f64 {
-        let (a, b) = (
-            (10.0 * k as f64).to_radians(),
-            (10.0 * (k + 1) as f64).to_radians(),
-        );
+        let (a, b) = Self::band_degrees(k);
+        let (a, b) = (a.to_radians(), b.to_radians());
         2.0 * std::f64::consts::PI * radius * radius * (a.cos() - b.cos())
     }
 

@@ -66,11 +66,6 @@ impl ContactProfile {
     pub fn pressure(&self, k: usize) -> f64 {
         self.normal_force[k] / SphereLoad::band_area(self.object_radius, k)
     }
-
-    /// Polar angles bounding band `k`, degrees.
-    pub fn band_degrees(k: usize) -> (f64, f64) {
-        (10.0 * k as f64, 10.0 * (k + 1) as f64)
-    }
 }
 
 /// One sample of the load-cell signal.
@@ -145,13 +140,8 @@ pub struct GripResult {
     pub consolidation_steps: u64,
     /// The failure that stopped the run, if one did.
     pub failure: Option<String>,
-    /// The contact profile on the object over the last control period before the pull (the
-    /// evacuated grip, before the stage moves), and over the period of the holding force (the
-    /// largest pull); `None` at the analytic fidelity or when the cycle did not get there.
-    pub profile_before_pull: Option<ContactProfile>,
-    pub profile_at_holding_force: Option<ContactProfile>,
-    /// The profile of every control period from the start of the evacuation on (empty at the
-    /// analytic fidelity).
+    /// The contact profile on the object of every control period from the start of the
+    /// evacuation on (empty at the analytic fidelity).
     pub profiles: Vec<ContactProfile>,
 }
 
@@ -200,8 +190,6 @@ impl GripResult {
             settled_membrane_strain: None,
             consolidation_steps: 0,
             failure: None,
-            profile_before_pull: None,
-            profile_at_holding_force: None,
             profiles: Vec::new(),
         }
     }
@@ -224,6 +212,28 @@ impl GripResult {
             .find(|s| s.phase == phase)
             .map(|s| s.wrap_angle_deg)
             .filter(|w| w.is_finite())
+    }
+
+    /// The contact profile of the last control period before the pull: the evacuated grip,
+    /// whose load the pull starts from. `None` if the cycle did not get to the pull.
+    pub fn profile_before_pull(&self) -> Option<&ContactProfile> {
+        self.phase_start(Phase::Pull)?;
+        self.profiles
+            .iter()
+            .rev()
+            .find(|p| p.phase == Some(Phase::Evacuation))
+    }
+
+    /// The contact profile of the period of the holding force: the pull's period whose contacts
+    /// lift the object most (their z forces sum to minus the load cell's reading). `None`
+    /// without a holding force.
+    pub fn profile_at_holding_force(&self) -> Option<&ContactProfile> {
+        let lift = |p: &ContactProfile| p.force_z.iter().sum::<f64>();
+        self.profiles
+            .iter()
+            .filter(|p| p.phase == Some(Phase::Pull) && lift(p) > 0.0)
+            .max_by(|a, b| lift(a).total_cmp(&lift(b)))
+            .filter(|_| self.holding_force > 0.0)
     }
 
     /// Start time of `phase`, s.

@@ -672,10 +672,6 @@ impl GripperSpec {
         let mut force_z = 0.0;
         let mut in_contact = false;
         let mut dp = -self.process.fluidize_overpressure;
-        // The last period's profile, the one before the pull, and the one of the largest pull.
-        let mut profile: Option<ContactProfile> = None;
-        let mut profile_before_pull = None;
-        let mut profile_at_holding_force: Option<(f64, ContactProfile)> = None;
         let mut profiles = Vec::new();
         while failure.is_none() && cycle.phase() != Phase::Done {
             let m = Measurement {
@@ -684,21 +680,7 @@ impl GripperSpec {
                 force_z,
                 in_contact,
             };
-            // The cycle counts a reading towards the holding force once it is in the pull.
-            let counts_for_holding = cycle.phase() == Phase::Pull;
             let c = cycle.update(&m, period);
-            if cycle.phase() >= Phase::Pull && profile_before_pull.is_none() {
-                // The reading of the last evacuation period, on which the pull started.
-                profile_before_pull = profile;
-            }
-            if counts_for_holding {
-                // The profile of the period whose mean load the cycle just read.
-                if let Some(p) = profile.filter(|_| -force_z > 0.0) {
-                    if profile_at_holding_force.is_none_or(|(best, _)| -force_z > best) {
-                        profile_at_holding_force = Some((-force_z, p));
-                    }
-                }
-            }
             signal.push(GripSample {
                 time: m.time,
                 force_z,
@@ -716,13 +698,11 @@ impl GripperSpec {
                 Ok(load) => {
                     force_z = load.force_z;
                     in_contact = load.in_contact;
-                    let period_profile = ContactProfile {
-                        phase: Some(cycle.phase()),
-                        ..load.profile
-                    };
-                    profile = Some(period_profile);
                     if cycle.phase() >= Phase::Evacuation {
-                        profiles.push(period_profile);
+                        profiles.push(ContactProfile {
+                            phase: Some(cycle.phase()),
+                            ..load.profile
+                        });
                     }
                 }
                 Err(e) => failure = Some(e),
@@ -753,8 +733,6 @@ impl GripperSpec {
             settled_membrane_strain: Some(rig.settled_membrane_strain),
             consolidation_steps: rig.consolidation_steps,
             failure,
-            profile_before_pull,
-            profile_at_holding_force: profile_at_holding_force.map(|(_, p)| p),
             profiles,
             ..result
         }

@@ -16,7 +16,7 @@ use plotters::prelude::*;
 
 use crate::packing_file;
 use sim_core::dem::{SphereLoad, LOAD_BANDS};
-use sim_core::grip::{ContactProfile, Fidelity, GripResult, Phase};
+use sim_core::grip::{Fidelity, GripResult, Phase};
 use sim_core::scene::{GripperSpec, Packing};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
@@ -316,8 +316,8 @@ pub fn print_result(r: &GripResult, wall: Wall) {
         println!("real_time_factor: {rtf:.4}");
     }
     for (name, profile) in [
-        ("before_pull", &r.profile_before_pull),
-        ("at_holding_force", &r.profile_at_holding_force),
+        ("before_pull", r.profile_before_pull()),
+        ("at_holding_force", r.profile_at_holding_force()),
     ] {
         if let Some(p) = profile {
             let list = |f: &dyn Fn(usize) -> f64| {
@@ -357,15 +357,17 @@ pub fn profile_csv(r: &GripResult) -> Result<String, std::fmt::Error> {
     );
     for p in &r.profiles {
         let mut marks = Vec::new();
-        if r.profile_before_pull.as_ref() == Some(p) {
+        if r.profile_before_pull().is_some_and(|b| std::ptr::eq(b, p)) {
             marks.push("before_pull");
         }
-        if r.profile_at_holding_force.as_ref() == Some(p) {
+        if r.profile_at_holding_force()
+            .is_some_and(|h| std::ptr::eq(h, p))
+        {
             marks.push("holding_force");
         }
         let mark = marks.join("+");
         for k in 0..LOAD_BANDS {
-            let (from, to) = ContactProfile::band_degrees(k);
+            let (from, to) = SphereLoad::band_degrees(k);
             writeln!(
                 csv,
                 "{:.6},{},{mark},{k},{from},{to},{:.6e},{:.6e},{:.6e},{:.6e},{:.6e}",
