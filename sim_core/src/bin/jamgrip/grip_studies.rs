@@ -355,14 +355,13 @@ pub fn profile_csv(r: &GripResult) -> Result<String, std::fmt::Error> {
         "time_s,phase,mark,band,polar_from_deg,polar_to_deg,area_m2,normal_force_n,pressure_pa,\
          force_z_n,friction_z_n\n",
     );
+    let (before, holding) = (r.profile_before_pull(), r.profile_at_holding_force());
     for p in &r.profiles {
         let mut marks = Vec::new();
-        if r.profile_before_pull().is_some_and(|b| std::ptr::eq(b, p)) {
+        if before.is_some_and(|b| std::ptr::eq(b, p)) {
             marks.push("before_pull");
         }
-        if r.profile_at_holding_force()
-            .is_some_and(|h| std::ptr::eq(h, p))
-        {
+        if holding.is_some_and(|h| std::ptr::eq(h, p)) {
             marks.push("holding_force");
         }
         let mark = marks.join("+");

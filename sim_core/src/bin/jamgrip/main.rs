@@ -184,8 +184,10 @@ enum Command {
         /// and write it there, so runs that differ in anything else share one packing.
         #[arg(long)]
         packing: Option<PathBuf>,
-        /// Write the contact profile on the object (by 10-degree bands of polar angle: normal
-        /// force, pressure and z force, before the pull and at the holding force) to this CSV.
+        /// Write the contact profile on the object to this CSV: for every control period from
+        /// the evacuation on and each 10-degree band of polar angle from its top, the normal
+        /// force, pressure, z force and its friction part (the periods before the pull and at
+        /// the holding force marked).
         #[arg(long)]
         profile: Option<PathBuf>,
     },
