@@ -598,20 +598,28 @@ pub fn force_signal(
     Ok(())
 }
 
-/// One row of the repeatability study: material, seed, result, cycle wall time (s).
-type SeedRow = (&'static str, u64, GripResult, f64);
+/// The columns of the repeatability `data.csv`, in order.
+const REPEATABILITY_HEADER: &str =
+    "material,seed,holding_force_n,valid,continuum_holding_force_n,lifting_force_before_pull_n,\
+     peak_immersion_force_n,released,failed,wrap_at_evacuation_deg,wrap_at_pull_deg,\
+     continuum_cap_holding_force_n,peak_overlap_ratio,invalid_overlap,self_intersection,\
+     particles,steps,wall_time_s";
 
-/// The repeatability CSV of the rows so far.
-fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
-    let mut csv = String::from(
-        "material,seed,holding_force_n,valid,continuum_holding_force_n,lifting_force_before_pull_n,\
-         peak_immersion_force_n,released,failed,wrap_at_evacuation_deg,wrap_at_pull_deg,\
-         continuum_cap_holding_force_n,peak_overlap_ratio,invalid_overlap,self_intersection,\
-         particles,steps,wall_time_s\n",
-    );
-    for (material, seed, r, wall) in rows {
-        writeln!(
-            csv,
+/// One row of the repeatability study: its `data.csv` line and what the chart needs of it.
+/// Rows of this run are formatted from their result; rows kept by `--resume` are the lines
+/// read back, verbatim.
+#[derive(Debug, Clone, PartialEq)]
+struct SeedRow {
+    line: String,
+    chart: ChartRow,
+}
+
+impl SeedRow {
+    /// The row of one finished cycle; `wall` is its wall time, s.
+    fn of(material: &str, seed: u64, r: &GripResult, wall: f64) -> Result<Self, std::fmt::Error> {
+        let mut line = String::new();
+        write!(
+            line,
             "{material},{seed},{:.6},{},{:.6},{:.6},{:.6},{},{},{:.2},{:.2},{:.6},{:.5},{},{},{},{},{wall:.2}",
             r.holding_force,
             u8::from(r.valid()),
@@ -629,18 +637,122 @@ fn repeatability_csv(rows: &[SeedRow]) -> Result<String, std::fmt::Error> {
             r.particles,
             r.steps
         )?;
+        Ok(SeedRow {
+            line,
+            chart: ChartRow {
+                material: material.to_string(),
+                seed,
+                holding_force: r.holding_force,
+                continuum: r.continuum_holding_force,
+                continuum_cap: r.continuum_cap_holding_force,
+            },
+        })
     }
-    Ok(csv)
+}
+
+/// The repeatability CSV of `rows`, in seed order, soft before rigid.
+fn repeatability_csv(rows: &[SeedRow]) -> String {
+    let mut sorted: Vec<&SeedRow> = rows.iter().collect();
+    sorted.sort_by_key(|r| (r.chart.seed, r.chart.material != "soft"));
+    let mut csv = format!("{REPEATABILITY_HEADER}\n");
+    for r in sorted {
+        csv.push_str(&r.line);
+        csv.push('\n');
+    }
+    csv
+}
+
+/// The seeds of a repeatability `data.csv` that `--resume` keeps: those in `1..=seeds` with
+/// both a soft and a rigid row. The file must have this version's columns exactly, so that the
+/// kept lines and the new ones form one table.
+fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
+    let table = CsvTable::read(csv)?;
+    if table.header.join(",") != REPEATABILITY_HEADER {
+        return Err(format!(
+            "--resume: {} has other columns than this version writes ({REPEATABILITY_HEADER}); \
+             move it away or run without --resume",
+            csv.display()
+        ));
+    }
+    let chart = read_chart_rows(csv).map_err(|e| e.to_string())?;
+    let rows: Vec<SeedRow> = table
+        .rows
+        .iter()
+        .zip(chart)
+        .map(|((_, fields), chart)| SeedRow {
+            line: fields.join(","),
+            chart,
+        })
+        .collect();
+    let complete = |seed: u64| {
+        ["soft", "rigid"].iter().all(|m| {
+            rows.iter()
+                .any(|r| r.chart.seed == seed && r.chart.material == *m)
+        })
+    };
+    let mut kept: Vec<SeedRow> = Vec::new();
+    for r in rows
+        .iter()
+        .filter(|r| (1..=seeds).contains(&r.chart.seed) && complete(r.chart.seed))
+    {
+        if kept
+            .iter()
+            .any(|k| k.chart.seed == r.chart.seed && k.chart.material == r.chart.material)
+        {
+            return Err(format!(
+                "--resume: {} has two {} rows for seed {}",
+                csv.display(),
+                r.chart.material,
+                r.chart.seed
+            ));
+        }
+        kept.push(r.clone());
+    }
+    Ok(kept)
+}
+
+/// What a repeatability study's rows depend on besides the code: the fidelity and the bytes of
+/// the two scene files (FNV-1a 64), one `key: value` per line, with the files' paths on lines
+/// of their own. Written to `inputs.txt` beside `data.csv`; `--resume` refuses to add rows to a
+/// table made from other inputs.
+fn study_inputs(fidelity: Fidelity, soft: &Path, rigid: &Path) -> Result<String, String> {
+    let digest = |path: &Path| -> Result<String, String> {
+        let bytes =
+            std::fs::read(path).map_err(|e| format!("{}: cannot read it: {e}", path.display()))?;
+        let hash = bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        });
+        Ok(format!("{hash:016x}"))
+    };
+    Ok(format!(
+        "fidelity: {}\nsoft_fnv1a64: {}\nrigid_fnv1a64: {}\nsoft_file: {}\nrigid_file: {}\n",
+        fidelity.name(),
+        digest(soft)?,
+        digest(rigid)?,
+        soft.display(),
+        rigid.display()
+    ))
+}
+
+/// The lines of a `study_inputs` text that must agree for `--resume` (not the paths: the same
+/// scene may be named from another directory).
+fn inputs_key(inputs: &str) -> Vec<&str> {
+    inputs
+        .lines()
+        .filter(|l| !l.split(':').next().unwrap_or("").ends_with("_file"))
+        .collect()
 }
 
 /// `jamgrip repeatability`: `seeds` packings each for soft and rigid (Fig. 3). Seeds run
 /// `runner.jobs` at a time; `data.csv` is rewritten as each seed finishes, so a stopped study
-/// keeps its finished seeds.
+/// keeps its finished seeds, and `resume` runs only the seeds `data.csv` does not have yet
+/// (the cycles are deterministic, so a resumed study equals an unbroken one).
 pub fn repeatability(
     soft: &Path,
     rigid: &Path,
     fidelity: Fidelity,
     seeds: u64,
+    resume: bool,
     runner: &Runner,
     out: &Path,
 ) -> Res {
@@ -652,10 +764,47 @@ pub fn repeatability(
     let (soft_spec, rigid_spec) = (GripperSpec::load(soft)?, GripperSpec::load(rigid)?);
     let started = Instant::now();
     let csv_path = out.join("data.csv");
+    let inputs = study_inputs(fidelity, soft, rigid)?;
+    let inputs_path = out.join("inputs.txt");
+    let kept = if resume && csv_path.exists() {
+        match std::fs::read_to_string(&inputs_path) {
+            Ok(before) if inputs_key(&before) != inputs_key(&inputs) => {
+                return Err(format!(
+                    "--resume: {} was made from other inputs:\n{before}this run has:\n{inputs}\
+                     (a scene file edited since, even in a comment, counts; run without --resume)",
+                    csv_path.display()
+                )
+                .into())
+            }
+            Ok(_) => {}
+            Err(_) => say(&format!(
+                "warning: {} is missing, so it cannot be checked that the kept rows come from \
+                 these scenes and this fidelity",
+                inputs_path.display()
+            )),
+        }
+        finished_seeds(&csv_path, seeds)?
+    } else {
+        Vec::new()
+    };
+    std::fs::write(&inputs_path, &inputs)?;
+    let to_run: Vec<u64> = (1..=seeds)
+        .filter(|s| !kept.iter().any(|r| r.chart.seed == *s))
+        .collect();
+    for r in &kept {
+        say(&format!(
+            "{} seed {}: holding {:.4} N, kept from {}",
+            r.chart.material,
+            r.chart.seed,
+            r.chart.holding_force,
+            csv_path.display()
+        ));
+    }
+    let chart_of = |rows: &[SeedRow]| rows.iter().map(|r| r.chart.clone()).collect::<Vec<_>>();
     let per_seed = runner.run_all(
-        seeds as usize,
+        to_run.len(),
         |k| {
-            let seed = k as u64 + 1;
+            let seed = to_run[k];
             let mut specs = [("soft", soft_spec.clone()), ("rigid", rigid_spec.clone())];
             for (_, spec) in &mut specs {
                 spec.seed = seed;
@@ -675,28 +824,26 @@ pub fn repeatability(
                     wall.cycle,
                     r.failure.as_ref().map_or(String::new(), |f| format!(", failed: {f}"))
                 ));
-                rows.push((*material, seed, r, wall.cycle));
+                rows.push(SeedRow::of(material, seed, &r, wall.cycle).map_err(|e| e.to_string())?);
             }
             Ok(rows)
         },
         |so_far| {
-            let rows: Vec<SeedRow> = so_far.iter().flatten().flatten().cloned().collect();
-            if let Err(e) = repeatability_csv(&rows)
-                .map_err(|e| e.to_string())
-                .and_then(|csv| std::fs::write(&csv_path, csv).map_err(|e| e.to_string()))
-            {
+            let mut rows = kept.clone();
+            rows.extend(so_far.iter().flatten().flatten().cloned());
+            if let Err(e) = std::fs::write(&csv_path, repeatability_csv(&rows)) {
                 say(&format!("warning: cannot write {}: {e}", csv_path.display()));
             }
-            let chart: Vec<ChartRow> = rows.iter().map(ChartRow::of).collect();
-            if let Err(e) = draw_repeatability(&out.join("plot.png"), &chart, seeds, fidelity) {
+            if let Err(e) = draw_repeatability(&out.join("plot.png"), &chart_of(&rows), seeds, fidelity) {
                 say(&format!("warning: cannot draw the chart: {e}"));
             }
         },
     )?;
-    let rows: Vec<SeedRow> = per_seed.into_iter().flatten().collect();
-    std::fs::write(&csv_path, repeatability_csv(&rows)?)?;
+    let mut rows = kept.clone();
+    rows.extend(per_seed.into_iter().flatten());
+    std::fs::write(&csv_path, repeatability_csv(&rows))?;
     let png = out.join("plot.png");
-    let chart: Vec<ChartRow> = rows.iter().map(ChartRow::of).collect();
+    let chart = chart_of(&rows);
     draw_repeatability(&png, &chart, seeds, fidelity)?;
     let ((ms, ss), (mr, sr)) = (seed_stats(&chart, "soft"), seed_stats(&chart, "rigid"));
     println!("soft_mean_n: {ms:.5}");
@@ -704,9 +851,10 @@ pub fn repeatability(
     println!("rigid_mean_n: {mr:.5}");
     println!("rigid_sd_n: {sr:.5}");
     println!("ratio_of_means: {}", ratio_of_means(ms, mr));
-    let continuum = rows.first().map_or(0.0, |r| r.2.continuum_holding_force);
+    let continuum = chart.first().map_or(0.0, |r| r.continuum);
     println!("continuum_holding_force_n: {continuum:.5}");
     println!("soft_vs_experiment_14n_rel: {:+.4}", ms / 14.0 - 1.0);
+    println!("seeds_kept: {}", kept.len() / 2);
     println!("study_wall_time_s: {:.1}", started.elapsed().as_secs_f64());
     println!("csv: {}", csv_path.display());
     println!("plot: {}", png.display());
@@ -757,18 +905,6 @@ struct ChartRow {
     continuum: f64,
     /// Eq. 8 over the cap wrapped at the pull, N (NaN if unknown).
     continuum_cap: f64,
-}
-
-impl ChartRow {
-    fn of(r: &SeedRow) -> Self {
-        ChartRow {
-            material: r.0.to_string(),
-            seed: r.1,
-            holding_force: r.2.holding_force,
-            continuum: r.2.continuum_holding_force,
-            continuum_cap: r.2.continuum_cap_holding_force,
-        }
-    }
 }
 
 /// A study's `data.csv` read back, its columns found by name.
@@ -1400,6 +1536,124 @@ mod tests {
         .unwrap();
         let e = read_chart_rows(&csv).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("seed"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A repeatability row line of this version's columns (values made up).
+    fn seed_line(material: &str, seed: u64, holding: f64) -> String {
+        format!(
+            "{material},{seed},{holding:.6},1,13.947001,0.000000,45.000000,1,0,75.00,70.00,\
+             2.000000,0.05000,0,0,9000,1000,800.00"
+        )
+    }
+
+    #[test]
+    fn resume_keeps_the_complete_seeds_verbatim_and_refuses_other_tables_or_inputs() {
+        let dir = std::env::temp_dir().join(format!("jamgrip-resume-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("data.csv");
+        // Seed 1 complete, seed 2 only soft (a study stopped mid-seed), seed 4 beyond --seeds 3.
+        let lines = [
+            seed_line("rigid", 1, 0.5),
+            seed_line("soft", 1, 2.0),
+            seed_line("soft", 2, 3.0),
+            seed_line("soft", 4, 9.0),
+            seed_line("rigid", 4, 1.0),
+        ];
+        std::fs::write(
+            &csv,
+            format!("{REPEATABILITY_HEADER}\n{}\n", lines.join("\n")),
+        )
+        .unwrap();
+        let kept = finished_seeds(&csv, 3).unwrap();
+        let seeds: Vec<(u64, &str)> = kept
+            .iter()
+            .map(|r| (r.chart.seed, r.chart.material.as_str()))
+            .collect();
+        println!("kept {seeds:?}");
+        assert_eq!(seeds, vec![(1, "rigid"), (1, "soft")]);
+        assert_eq!(kept[0].line, lines[0], "a kept line is the line read");
+        assert_eq!(kept[1].chart.holding_force, 2.0);
+        // The table is written in seed order, soft first.
+        let table = repeatability_csv(&kept);
+        assert_eq!(
+            table,
+            format!("{REPEATABILITY_HEADER}\n{}\n{}\n", lines[1], lines[0])
+        );
+
+        // Two rows for the same material and seed.
+        std::fs::write(
+            &csv,
+            format!(
+                "{REPEATABILITY_HEADER}\n{}\n{}\n{}\n",
+                lines[0], lines[1], lines[1]
+            ),
+        )
+        .unwrap();
+        let e = finished_seeds(&csv, 3).unwrap_err();
+        println!("{e}");
+        assert!(e.contains("two soft rows for seed 1"), "{e}");
+        // Another version's columns.
+        std::fs::write(
+            &csv,
+            "material,seed,holding_force_n\nsoft,1,2.0\nrigid,1,0.5\n",
+        )
+        .unwrap();
+        let e = finished_seeds(&csv, 3).unwrap_err();
+        println!("{e}");
+        assert!(e.contains("--resume") && e.contains("other columns"), "{e}");
+
+        // The inputs: the digest follows the bytes, not the path.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let (soft, rigid) = (
+            root.join("params/gripper_eps_cup.yaml"),
+            root.join("params/gripper_glass_cup.yaml"),
+        );
+        let copy = dir.join("soft.yaml");
+        std::fs::copy(&soft, &copy).unwrap();
+        let a = study_inputs(Fidelity::Full, &soft, &rigid).unwrap();
+        let b = study_inputs(Fidelity::Full, &copy, &rigid).unwrap();
+        println!("{a}{b}");
+        assert_ne!(a, b);
+        assert_eq!(inputs_key(&a), inputs_key(&b), "same bytes, another path");
+        let mut edited = std::fs::read_to_string(&copy).unwrap();
+        edited.push_str("# a comment\n");
+        std::fs::write(&copy, edited).unwrap();
+        let c = study_inputs(Fidelity::Full, &copy, &rigid).unwrap();
+        assert_ne!(
+            inputs_key(&a),
+            inputs_key(&c),
+            "an edited scene is another input"
+        );
+        let d = study_inputs(Fidelity::Coarse, &soft, &rigid).unwrap();
+        assert_ne!(
+            inputs_key(&a),
+            inputs_key(&d),
+            "another fidelity is another input"
+        );
+
+        // A complete table resumes without running a cycle; other inputs are refused and change
+        // nothing.
+        let table = format!(
+            "{REPEATABILITY_HEADER}\n{}\n{}\n{}\n{}\n",
+            lines[1],
+            lines[0],
+            seed_line("soft", 2, 3.0),
+            seed_line("rigid", 2, 0.0)
+        );
+        std::fs::write(&csv, &table).unwrap();
+        std::fs::write(dir.join("inputs.txt"), &a).unwrap();
+        let runner = Runner::new(1, 1, None).unwrap();
+        repeatability(&soft, &rigid, Fidelity::Full, 2, true, &runner, &dir).unwrap();
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
+        std::fs::write(dir.join("inputs.txt"), &c).unwrap();
+        let e = repeatability(&soft, &rigid, Fidelity::Full, 2, true, &runner, &dir)
+            .unwrap_err()
+            .to_string();
+        println!("{e}");
+        assert!(e.contains("other inputs"), "{e}");
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
+        assert_eq!(std::fs::read_to_string(dir.join("inputs.txt")).unwrap(), c);
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -241,6 +241,10 @@ enum Command {
         /// Only redraw --out/plot.png from --out/data.csv (no runs).
         #[arg(long)]
         plot_only: bool,
+        /// Keep the seeds --out/data.csv already has (both materials) and run only the others;
+        /// refused if --out/inputs.txt names other scene files or another fidelity.
+        #[arg(long)]
+        resume: bool,
         /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
         /// better than 1 job of 2 threads).
         #[arg(long, default_value_t = 1)]
@@ -406,12 +410,13 @@ fn main() -> ExitCode {
             jobs,
             packing_dir,
             plot_only,
+            resume,
         } => gripper_level(&soft, fidelity).and_then(|f| {
             if plot_only {
                 return grip_studies::redraw_repeatability(&out, seeds, f);
             }
             let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
-            grip_studies::repeatability(&soft, &rigid, f, seeds, &runner, &out)
+            grip_studies::repeatability(&soft, &rigid, f, seeds, resume, &runner, &out)
         }),
         Command::HoldingForceSweep {
             scene,
