@@ -479,13 +479,21 @@ fn draw_signal(
             [(b.time - t0, lo), (end - t0, hi)],
             phase_colour(b.phase).filled(),
         )))?;
-        if b.phase != Phase::Done {
-            chart.draw_series(std::iter::once(Text::new(
-                b.phase.name().to_string(),
-                (b.time - t0 + 0.002 * (t1 - t0), lo + 0.04 * (hi - lo)),
-                ("sans-serif", 13).into_font().color(&RGBColor(40, 70, 140)),
-            )))?;
-        }
+    }
+    // The names go on top of all shading. A name is kept 7 % of the span inside the right
+    // edge, and one that starts within 8 % of the span after the previous one goes a row
+    // higher, so the names of short phases (fluidize, relaxation, pull) stay legible.
+    let span = t1 - t0;
+    let (mut last_x, mut row) = (f64::NEG_INFINITY, 0u32);
+    for b in r.phases.iter().filter(|b| b.phase != Phase::Done) {
+        let x = (b.time - t0 + 0.002 * span).min(0.93 * span);
+        row = if x - last_x < 0.08 * span { row + 1 } else { 0 };
+        last_x = x;
+        chart.draw_series(std::iter::once(Text::new(
+            b.phase.name().to_string(),
+            (x, lo + (0.04 + 0.06 * f64::from(row)) * (hi - lo)),
+            ("sans-serif", 13).into_font().color(&RGBColor(40, 70, 140)),
+        )))?;
     }
     chart.draw_series(LineSeries::new(
         [(0.0, 0.0), (t1 - t0, 0.0)],
