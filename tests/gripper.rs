@@ -184,10 +184,9 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
     assert!(lost > established && r.released);
     // The object was pushed in: the load cell read a compressive force in the immersion.
     let pushed = r
-        .signal
-        .iter()
-        .filter(|s| s.phase == Phase::Immersion)
-        .map(|s| s.force_z)
+        .period_forces()
+        .filter(|(phase, _)| *phase == Phase::Immersion)
+        .map(|(_, f)| f)
         .fold(f64::NEG_INFINITY, f64::max);
     assert!(pushed > 0.1, "largest immersion force {pushed} N");
     // The vacuum shrinks the soft fill.
@@ -455,6 +454,21 @@ fn the_coarse_cup_grips_holding_profile_sums_to_the_holding_force() {
     );
     assert!(r.holding_force > 0.0 && r.failure.is_none());
     assert!((lift - r.holding_force).abs() <= 1e-9 * (1.0 + r.holding_force));
+    // The signal says the same: the holding force is the largest pull of the pull's periods,
+    // exactly, while the sample that starts the pull reads the last evacuation period.
+    let pulled = r
+        .period_forces()
+        .filter(|(phase, _)| *phase == Phase::Pull)
+        .map(|(_, f)| -f)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let at_pull_start = r.signal.iter().find(|s| s.phase == Phase::Pull).unwrap();
+    println!(
+        "largest pull of the pull's periods {pulled:.6} N; the sample starting the pull reads \
+         {:.6} N, the lift before the pull {:.6} N",
+        at_pull_start.force_z, r.lifting_force_before_pull
+    );
+    assert_eq!(pulled, r.holding_force);
+    assert!(-at_pull_start.force_z <= r.lifting_force_before_pull);
     assert!(
         friction > 0.16 * normal,
         "friction {friction} N against 0.16 x {normal} N"

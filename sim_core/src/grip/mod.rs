@@ -80,7 +80,10 @@ pub struct GripSample {
     pub stage_position: f64,
     /// Pressure difference across the membrane, Pa (negative: overpressure).
     pub pressure_difference: f64,
-    /// The phase the sample was taken in.
+    /// The cycle's phase from `time` on. The instantaneous fields (stage position, volume,
+    /// wrap) belong to it, so the first sample of a phase is the state that phase starts
+    /// from; `force_z`, the mean over the period before, belongs to the phase of the sample
+    /// before ([`GripResult::period_forces`] pairs them).
     pub phase: Phase,
     /// Volume enclosed by the membrane, m^3 (NaN at the analytic fidelity): shows the gripper
     /// shrinking under the vacuum.
@@ -149,11 +152,17 @@ impl GripResult {
     /// The largest force of the stage on the object during the immersion, N (the peak of
     /// Fig. 2's immersion; 0 when nothing was touched).
     pub fn peak_immersion_force(&self) -> f64 {
-        self.signal
-            .iter()
-            .filter(|s| s.phase == Phase::Immersion)
-            .map(|s| s.force_z)
+        self.period_forces()
+            .filter(|(phase, _)| *phase == Phase::Immersion)
+            .map(|(_, f)| f)
             .fold(0.0, f64::max)
+    }
+
+    /// Each control period's load-cell force (N, [`GripSample::force_z`]) with the phase the
+    /// period ran in: the phase of the sample before it. The largest `-force_z` of the pull's
+    /// periods is the holding force.
+    pub fn period_forces(&self) -> impl Iterator<Item = (Phase, f64)> + '_ {
+        self.signal.windows(2).map(|w| (w[0].phase, w[1].force_z))
     }
 
     /// The result of a finished `cycle`: its holding force, phases, contacts and settle flags,

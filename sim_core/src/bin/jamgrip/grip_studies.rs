@@ -506,11 +506,13 @@ fn draw_signal(
         ))?
         .label(format!("holding force {:.3} N", r.holding_force))
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
-    if let Some(s) = r
+    // The dot: the pull period whose force is the holding force.
+    if let Some((_, s)) = r
         .signal
-        .iter()
-        .filter(|s| s.phase == Phase::Pull || s.phase == Phase::Done)
-        .min_by(|a, b| a.force_z.total_cmp(&b.force_z))
+        .windows(2)
+        .map(|w| (w[0].phase, &w[1]))
+        .filter(|(phase, _)| *phase == Phase::Pull)
+        .min_by(|a, b| a.1.force_z.total_cmp(&b.1.force_z))
     {
         chart.draw_series(std::iter::once(Circle::new(
             (s.time - t0, s.force_z),
