@@ -148,3 +148,45 @@ fn an_initial_gap_steepens_the_fall_of_the_pressure_with_stiffness() {
 const GAP: f64 = 6e-4;
 const SOFT: f64 = 1e8;
 const STIFF: f64 = 1e10;
+
+/// The membrane has no thickness, so a grain pressing on it also overlaps the rigid sphere
+/// behind it. The scene keeps those grain-sphere contacts (`sphere_touches_grains`, the way
+/// Fig. 9 was made); without them the inner membrane alone must pass the pressure on. It does,
+/// with a loss that grows as the grains soften and dent the latex deeper: in the full scene
+/// 0.8 % less at E = 1e10 Pa, 6.1 % at 1e8 (README, "Contacts through the membrane"); in this
+/// small one 3.2 % at 1e9 and 11.8 % at 1e8.
+#[test]
+fn the_inner_membrane_alone_passes_the_pressure_on_to_the_sphere() {
+    let spec = small_spec();
+    let packing = spec.pack().expect("packing");
+    let membrane_only = HollowSphereSpec {
+        sphere_touches_grains: false,
+        ..spec.clone()
+    };
+    let mut loss_at_stiffer = None;
+    for e in [1e9, 1e8] {
+        let with = spec.run(e, &packing, 1, &mut |_| {}).expect("run");
+        let without = membrane_only.run(e, &packing, 1, &mut |_| {}).expect("run");
+        let loss = 1.0 - without.pressure / with.pressure;
+        println!(
+            "E {e:.0e} Pa: p = {:.1} Pa with the grain contacts, {:.1} Pa through the membrane \
+             only ({:.2} % less; tolerance 15 %), at rest {} / {}, valid {} / {}",
+            with.pressure,
+            without.pressure,
+            100.0 * loss,
+            with.at_rest,
+            without.at_rest,
+            with.valid(),
+            without.valid()
+        );
+        assert!(with.at_rest && without.at_rest && with.valid() && without.valid());
+        assert!(loss > 0.0 && loss < 0.15, "loss {loss}");
+        if let Some(stiffer) = loss_at_stiffer {
+            assert!(
+                loss > stiffer,
+                "loss {loss} at {e:e} Pa, {stiffer} when stiffer"
+            );
+        }
+        loss_at_stiffer = Some(loss);
+    }
+}

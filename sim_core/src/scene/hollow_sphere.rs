@@ -75,6 +75,13 @@ pub struct HollowSphereSpec {
     /// just clear it, by 1e-4 of its radius).
     #[serde(default)]
     pub inner_gap: f64,
+    /// Whether the rigid sphere touches grains, not only the inner membrane's triangles. The
+    /// membrane has no thickness, so a grain pressing on it overlaps the sphere behind it.
+    /// Default `true`, the way the committed Fig. 9 results were made; the gripper scenes turn
+    /// the same contacts off (`GripperSpec::object_touches_grains`; README, "Contacts through
+    /// the membrane", which also measures what this choice does here).
+    #[serde(default = "touches_by_default")]
+    pub sphere_touches_grains: bool,
     /// Pressure difference across the membranes once evacuated, Pa.
     pub pressure_difference: f64,
     /// Duration of the linear pressure ramp, s.
@@ -111,6 +118,10 @@ pub struct HollowSphereSpec {
 
 fn default_bulk_poisson_ratio() -> f64 {
     0.3
+}
+
+fn touches_by_default() -> bool {
+    true
 }
 
 fn full_level() -> Fidelity {
@@ -375,11 +386,7 @@ impl HollowSphereSpec {
             velocity: Vec3::zeros(),
             radius: self.inner_radius,
             material: 1,
-            // The inner membrane lies between it and the grains, as the bag does in the gripper
-            // (`GripperSpec::object_touches_grains`). Kept on here: this scene measures the
-            // normal pressure on the sphere, which the membrane passes on either way, and its
-            // committed results (Fig. 9) were made so. README, "Contacts through the membrane".
-            touches_spheres: true,
+            touches_spheres: self.sphere_touches_grains,
         };
         let settings = DemSettings {
             time_step: self.time_step,
