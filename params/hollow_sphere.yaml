@@ -9,6 +9,7 @@ gripper_sim:
       inner_radius: 0.02              # m, rigid sphere (the inner membrane wraps it)
       outer_radius: 0.034             # m, outer membrane
       inner_gap: 0.0                  # m, initial gap inner membrane - rigid sphere (beyond a 1e-4 r clearance)
+      sphere_touches_grains: true     # grains touch the rigid sphere through the zero-thickness inner membrane (false: only its triangles do; README, "Contacts through the membrane")
       pressure_difference: 90000.0    # Pa, the paper's delta p
       pressure_ramp_time: 0.005       # s, linear ramp from 0
       grain:                          # Table 1; the sweep overrides youngs_modulus
