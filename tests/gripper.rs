@@ -184,9 +184,9 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
     assert!(lost > established && r.released);
     // The object was pushed in: the load cell read a compressive force in the immersion.
     let pushed = r
-        .period_forces()
+        .periods()
         .filter(|(phase, _)| *phase == Phase::Immersion)
-        .map(|(_, f)| f)
+        .map(|(_, s)| s.force_z)
         .fold(f64::NEG_INFINITY, f64::max);
     assert!(pushed > 0.1, "largest immersion force {pushed} N");
     // The vacuum shrinks the soft fill.
@@ -457,9 +457,9 @@ fn the_coarse_cup_grips_holding_profile_sums_to_the_holding_force() {
     // The signal says the same: the holding force is the largest pull of the pull's periods,
     // exactly, while the sample that starts the pull reads the last evacuation period.
     let pulled = r
-        .period_forces()
+        .periods()
         .filter(|(phase, _)| *phase == Phase::Pull)
-        .map(|(_, f)| -f)
+        .map(|(_, s)| -s.force_z)
         .fold(f64::NEG_INFINITY, f64::max);
     let at_pull_start = r.signal.iter().find(|s| s.phase == Phase::Pull).unwrap();
     println!(

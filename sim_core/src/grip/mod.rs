@@ -83,7 +83,7 @@ pub struct GripSample {
     /// The cycle's phase from `time` on. The instantaneous fields (stage position, volume,
     /// wrap) belong to it, so the first sample of a phase is the state that phase starts
     /// from; `force_z`, the mean over the period before, belongs to the phase of the sample
-    /// before ([`GripResult::period_forces`] pairs them).
+    /// before ([`GripResult::periods`] pairs them).
     pub phase: Phase,
     /// Volume enclosed by the membrane, m^3 (NaN at the analytic fidelity): shows the gripper
     /// shrinking under the vacuum.
@@ -152,17 +152,17 @@ impl GripResult {
     /// The largest force of the stage on the object during the immersion, N (the peak of
     /// Fig. 2's immersion; 0 when nothing was touched).
     pub fn peak_immersion_force(&self) -> f64 {
-        self.period_forces()
+        self.periods()
             .filter(|(phase, _)| *phase == Phase::Immersion)
-            .map(|(_, f)| f)
+            .map(|(_, s)| s.force_z)
             .fold(0.0, f64::max)
     }
 
-    /// Each control period's load-cell force (N, [`GripSample::force_z`]) with the phase the
-    /// period ran in: the phase of the sample before it. The largest `-force_z` of the pull's
-    /// periods is the holding force.
-    pub fn period_forces(&self) -> impl Iterator<Item = (Phase, f64)> + '_ {
-        self.signal.windows(2).map(|w| (w[0].phase, w[1].force_z))
+    /// Each control period as the phase it ran in (that of the sample before) and the sample
+    /// that closes it, whose [`GripSample::force_z`] is the period's mean load-cell force. The
+    /// largest `-force_z` of the pull's periods is the holding force.
+    pub fn periods(&self) -> impl Iterator<Item = (Phase, &GripSample)> + '_ {
+        self.signal.windows(2).map(|w| (w[0].phase, &w[1]))
     }
 
     /// The result of a finished `cycle`: its holding force, phases, contacts and settle flags,

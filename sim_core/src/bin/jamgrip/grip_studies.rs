@@ -508,9 +508,7 @@ fn draw_signal(
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
     // The dot: the pull period whose force is the holding force.
     if let Some((_, s)) = r
-        .signal
-        .windows(2)
-        .map(|w| (w[0].phase, &w[1]))
+        .periods()
         .filter(|(phase, _)| *phase == Phase::Pull)
         .min_by(|a, b| a.1.force_z.total_cmp(&b.1.force_z))
     {
@@ -684,7 +682,7 @@ fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
             csv.display()
         ));
     }
-    let chart = read_chart_rows(csv).map_err(|e| e.to_string())?;
+    let chart = chart_rows(&table)?;
     let rows: Vec<SeedRow> = table
         .rows
         .iter()
@@ -978,7 +976,11 @@ impl CsvTable {
 /// Reads the chart rows back from a repeatability `data.csv` (columns found by name; the cap
 /// column may be missing in older files).
 fn read_chart_rows(csv: &Path) -> Result<Vec<ChartRow>, Box<dyn std::error::Error>> {
-    let t = CsvTable::read(csv)?;
+    Ok(chart_rows(&CsvTable::read(csv)?)?)
+}
+
+/// The chart rows of a repeatability table, one per data line.
+fn chart_rows(t: &CsvTable) -> Result<Vec<ChartRow>, String> {
     let (m, s, h, c) = (
         t.col("material")?,
         t.col("seed")?,
