@@ -182,3 +182,52 @@ fn spatial_sorting_preserves_the_trajectory() {
     twice.run(1000).expect("twice");
     assert_eq!(state_bits(&again), state_bits(&twice));
 }
+
+/// The two-level neighbour list: the kernel walks the contact list, filtered from the cell
+/// search's candidates, and sums the touching pairs in partner order whatever the contact skin,
+/// so on one thread the state is bit-identical for a one-level list (contact skin = skin), the
+/// default and a far smaller contact skin. (On more threads the chunk split, which weighs the
+/// listed pairs, moves with the skin, and so does the overflow's summation order.)
+#[test]
+fn the_contact_skin_changes_the_work_not_the_state() {
+    let with_contact_skin = |contact_skin: Option<f64>| {
+        let w = pour(42, 1);
+        let mut s = w.settings().clone();
+        s.contact_skin = contact_skin;
+        let p = w.particles().clone();
+        let mut w =
+            DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("pour");
+        w.run(3000).expect("run");
+        w
+    };
+    let skin = DemSettings::default().skin;
+    let one_level = with_contact_skin(Some(skin));
+    let reference = state_bits(&one_level);
+    let d = one_level.diagnostics();
+    println!(
+        "contact skin {skin:.1e} m (one level): {} contact-list builds, {} cell searches, {} contacts",
+        d.neighbor_builds, d.neighbor_searches, d.contacts
+    );
+    assert_eq!(d.neighbor_builds, d.neighbor_searches);
+    assert!(d.contacts > 500, "the pour must be in contact");
+    for contact_skin in [None, Some(skin / 16.0)] {
+        let w = with_contact_skin(contact_skin);
+        let d = w.diagnostics();
+        let differing = state_bits(&w)
+            .iter()
+            .zip(&reference)
+            .filter(|(x, y)| x != y)
+            .count();
+        println!(
+            "contact skin {:.1e} m: {} contact-list builds, {} cell searches, {differing} state words differ",
+            w.settings().contact_skin(),
+            d.neighbor_builds,
+            d.neighbor_searches
+        );
+        assert!(
+            d.neighbor_builds > 2 * d.neighbor_searches,
+            "the contact list must be filtered between searches"
+        );
+        assert_eq!(differing, 0);
+    }
+}

@@ -1,33 +1,59 @@
-//! Linked-cell neighbour search building a half Verlet list with a skin.
+//! Linked-cell neighbour search building a two-level half Verlet list.
 //!
-//! Pairs `(i, j)` with `j > i` whose centre distance is below `r_i + r_j + skin` are listed under
-//! `i` in compressed rows (`start[i]..start[i+1]`). Each listed pair carries its tangential
-//! contact history, which survives a rebuild when the pair is listed again. The list is rebuilt
-//! when some sphere has moved more than half the skin since the last build, so no contact can
-//! be missed in between (LAMMPS/LIGGGHTS `neighbor bin` with `check yes`); the world tracks
-//! that displacement as the bound `sum over steps of max |v| dt`, which needs no position copy.
+//! Pairs `(i, j)` with `j > i` are listed under `i` in compressed rows (`start[i]..start[i+1]`),
+//! sorted by partner index. Two lists are kept:
+//!
+//! - the **candidate list**, every pair whose centre distance is below `r_i + r_j + skin`, found
+//!   by a linked-cell search (LAMMPS/LIGGGHTS `neighbor bin`);
+//! - the **contact list**, the candidates closer than `r_i + r_j + contact_skin`
+//!   (`contact_skin <= skin`), filtered from the candidate list. Each of its pairs carries its
+//!   tangential contact history, which survives a rebuild when the pair is listed again. The
+//!   force kernel walks this list only.
+//!
+//! The world tracks how far any sphere may have moved as the bound `sum over steps of max |v|
+//! dt`, which needs no position copy. The contact list is rebuilt when the bound since its last
+//! build exceeds `contact_skin / 2`, so no contact is missed in between (`check yes`). It is
+//! filtered from the candidates as long as the bound since the cell search is at most
+//! `(skin - contact_skin) / 2`: then every pair that can be within `r_i + r_j + contact_skin` was
+//! within `r_i + r_j + skin` at the search. Otherwise a new cell search comes first.
+//!
+//! A filter pass is one distance test per candidate, far cheaper than a cell search, so a small
+//! contact skin lets the kernel skip most listed pairs that do not touch without paying for
+//! frequent searches (a two-level or "multiple time-step" Verlet list). The kernel sums the
+//! forces of the touching pairs in partner order either way, so the state does not depend on
+//! either skin (only on the thread split, through the overflow order).
 
 use std::ops::Range;
 
 use super::parallel::Team;
 use super::Vec3;
 
-/// Half neighbour list with per-pair contact history.
+/// Two-level half neighbour list: the candidate pairs of a cell search, and the contact list
+/// filtered from them, with per-pair contact history.
 #[derive(Debug, Clone, Default)]
 pub struct NeighborList {
-    /// Skin distance added to the contact distance, m.
+    /// Skin of the candidate list (the cell search), m.
     pub skin: f64,
-    /// Row starts: the partners of `i` are `partner[start[i]..start[i + 1]]`.
+    /// Skin of the contact list, m, at most `skin`.
+    pub contact_skin: f64,
+    /// Candidate row starts: the candidates of `i` are
+    /// `candidate_partner[candidate_start[i]..candidate_start[i + 1]]`.
+    pub candidate_start: Vec<u32>,
+    /// Candidate partner `j > i` of each pair within `r_i + r_j + skin` at the last cell search.
+    pub candidate_partner: Vec<u32>,
+    /// Contact-list row starts: the partners of `i` are `partner[start[i]..start[i + 1]]`.
     pub start: Vec<u32>,
-    /// Partner index `j > i` of each listed pair.
+    /// Partner index `j > i` of each pair of the contact list.
     pub partner: Vec<u32>,
     /// Tangential contact history of each listed pair, m. Meaningful only where `touching`.
     pub history: Vec<Vec3>,
     /// 1 where the pair touched at the last force evaluation, else 0. A contact that starts
     /// resets its history, so separated pairs need no write.
     pub touching: Vec<u8>,
-    /// Number of builds so far.
+    /// Number of contact-list builds so far (each cell search is followed by one).
     pub builds: u64,
+    /// Number of cell searches (candidate-list builds) so far.
+    pub searches: u64,
     // Scratch reused by every build (no allocation in steady state).
     old_start: Vec<u32>,
     old_partner: Vec<u32>,
@@ -43,12 +69,25 @@ pub struct NeighborList {
 const MAX_CELLS_PER_SPHERE: usize = 8;
 
 impl NeighborList {
-    /// An empty list with the given skin (m).
+    /// An empty one-level list with the given skin (m): the contact skin equals the skin.
     pub fn new(skin: f64) -> Self {
+        Self::two_level(skin, skin)
+    }
+
+    /// An empty two-level list: candidates within `skin`, contacts within `contact_skin` (m,
+    /// clamped to at most `skin`).
+    pub fn two_level(skin: f64, contact_skin: f64) -> Self {
         NeighborList {
             skin,
+            contact_skin: contact_skin.min(skin),
             ..Default::default()
         }
+    }
+
+    /// True when the candidates of the last cell search still hold every pair that can come
+    /// within the contact skin, given that no sphere has moved more than `moved` (m) since.
+    pub fn candidates_cover(&self, moved: f64) -> bool {
+        self.candidate_start.len() > 1 && 2.0 * moved <= self.skin - self.contact_skin
     }
 
     /// Rebuilds the list for the current positions, keeping the history of pairs that stay listed.
@@ -83,6 +122,53 @@ impl NeighborList {
         old_index: Option<&[u32]>,
         team: &Team,
     ) {
+        self.search_on(position, radius, team);
+        self.filter_on(position, radius, old_index, team);
+    }
+
+    /// Rebuilds the contact list from the candidates of the last cell search, keeping the
+    /// history of pairs that stay listed. Valid only while [`NeighborList::candidates_cover`]
+    /// the displacement since that search; the world checks it.
+    pub(crate) fn refilter_on(&mut self, position: &[Vec3], radius: &[f64], team: &Team) {
+        self.filter_on(position, radius, None, team);
+    }
+
+    /// The cell search: every pair within `r_i + r_j + skin` into the candidate list.
+    fn search_on(&mut self, position: &[Vec3], radius: &[f64], team: &Team) {
+        let n = position.len();
+        self.candidate_start.clear();
+        self.candidate_partner.clear();
+        self.candidate_start.push(0);
+        self.searches += 1;
+        if n == 0 {
+            return;
+        }
+        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let grid = self.bin(position, 2.0 * r_max + self.skin);
+        let search = CellSearch {
+            list: self,
+            grid,
+            position,
+            radius,
+        };
+        let built = team.map(parts_of(n, team), &|rows: Range<usize>| search.rows(rows));
+        for rows in built {
+            let base = self.candidate_partner.len() as u32;
+            self.candidate_start
+                .extend(rows.end.iter().map(|&e| base + e));
+            self.candidate_partner.extend_from_slice(&rows.partner);
+        }
+    }
+
+    /// The contact list: the candidates within `r_i + r_j + contact_skin`, each with the history
+    /// and flag it had in the previous contact list.
+    fn filter_on(
+        &mut self,
+        position: &[Vec3],
+        radius: &[f64],
+        old_index: Option<&[u32]>,
+        team: &Team,
+    ) {
         let n = position.len();
         std::mem::swap(&mut self.start, &mut self.old_start);
         std::mem::swap(&mut self.partner, &mut self.old_partner);
@@ -93,25 +179,18 @@ impl NeighborList {
         self.history.clear();
         self.touching.clear();
         self.start.push(0);
+        self.builds += 1;
         if n == 0 {
-            self.builds += 1;
             return;
         }
-        let r_max = radius.iter().cloned().fold(0.0, f64::max);
-        let grid = self.bin(position, 2.0 * r_max + self.skin);
-        let builder = RowBuilder {
+        let filter = ContactFilter {
             list: self,
-            grid,
             position,
             radius,
             old_index,
             had_old: self.old_start.len() == n + 1,
         };
-        let parts = team.size().clamp(1, n);
-        let bounds: Vec<Range<usize>> = (0..parts)
-            .map(|k| k * n / parts..(k + 1) * n / parts)
-            .collect();
-        let built = team.map(bounds, &|rows: Range<usize>| builder.rows(rows));
+        let built = team.map(parts_of(n, team), &|rows: Range<usize>| filter.rows(rows));
         for rows in built {
             let base = self.partner.len() as u32;
             self.start.extend(rows.end.iter().map(|&e| base + e));
@@ -119,7 +198,6 @@ impl NeighborList {
             self.history.extend_from_slice(&rows.history);
             self.touching.extend_from_slice(&rows.touching);
         }
-        self.builds += 1;
     }
 
     /// A renumbering of the spheres along a Morton (Z-order) curve through the neighbour cells:
@@ -210,7 +288,9 @@ impl NeighborList {
     pub fn heap_bytes(&self) -> usize {
         let u = std::mem::size_of::<u32>();
         let v3 = std::mem::size_of::<Vec3>();
-        u * (self.start.capacity()
+        u * (self.candidate_start.capacity()
+            + self.candidate_partner.capacity()
+            + self.start.capacity()
             + self.partner.capacity()
             + self.old_start.capacity()
             + self.old_partner.capacity()
@@ -223,34 +303,36 @@ impl NeighborList {
     }
 }
 
-/// Rows built by one part of a rebuild: `end[k]` is the end of its k-th row within `partner`.
-struct BuiltRows {
-    end: Vec<u32>,
-    partner: Vec<u32>,
-    history: Vec<Vec3>,
-    touching: Vec<u8>,
+/// `parts` contiguous row ranges of `n` rows, one per thread of `team`.
+fn parts_of(n: usize, team: &Team) -> Vec<Range<usize>> {
+    let parts = team.size().clamp(1, n.max(1));
+    (0..parts)
+        .map(|k| k * n / parts..(k + 1) * n / parts)
+        .collect()
 }
 
-/// Everything a part of a rebuild reads: the binned spheres and the previous list.
-struct RowBuilder<'a> {
+/// Candidate rows found by one part of a cell search: `end[k]` is the end of its k-th row
+/// within `partner`.
+struct CandidateRows {
+    end: Vec<u32>,
+    partner: Vec<u32>,
+}
+
+/// Everything a part of a cell search reads: the binned spheres.
+struct CellSearch<'a> {
     list: &'a NeighborList,
     grid: Grid,
     position: &'a [Vec3],
     radius: &'a [f64],
-    old_index: Option<&'a [u32]>,
-    had_old: bool,
 }
 
-impl RowBuilder<'_> {
-    /// Builds rows `rows`: partners `j > i` within `r_i + r_j + skin`, sorted by index, each with
-    /// the history and touching flag it had in the previous list (zero if it was not listed).
-    fn rows(&self, rows: Range<usize>) -> BuiltRows {
+impl CellSearch<'_> {
+    /// Candidate rows `rows`: partners `j > i` within `r_i + r_j + skin`, sorted by index.
+    fn rows(&self, rows: Range<usize>) -> CandidateRows {
         let (l, g) = (self.list, &self.grid);
-        let mut out = BuiltRows {
+        let mut out = CandidateRows {
             end: Vec::with_capacity(rows.len()),
             partner: Vec::new(),
-            history: Vec::new(),
-            touching: Vec::new(),
         };
         for i in rows {
             let xi = self.position[i];
@@ -278,17 +360,61 @@ impl RowBuilder<'_> {
             }
             // Deterministic row order independent of the cell layout: by partner index.
             out.partner[row_start..].sort_unstable();
-            for k in row_start..out.partner.len() {
-                let (h, t) = self.previous(i, out.partner[k] as usize);
-                out.history.push(h);
-                out.touching.push(t);
+            out.end.push(out.partner.len() as u32);
+        }
+        out
+    }
+}
+
+/// Contact rows built by one part of a filter pass: `end[k]` is the end of its k-th row within
+/// `partner`.
+struct ContactRows {
+    end: Vec<u32>,
+    partner: Vec<u32>,
+    history: Vec<Vec3>,
+    touching: Vec<u8>,
+}
+
+/// Everything a part of a filter pass reads: the candidates and the previous contact list.
+struct ContactFilter<'a> {
+    list: &'a NeighborList,
+    position: &'a [Vec3],
+    radius: &'a [f64],
+    old_index: Option<&'a [u32]>,
+    had_old: bool,
+}
+
+impl ContactFilter<'_> {
+    /// Contact rows `rows`: the candidates within `r_i + r_j + contact_skin`, in candidate
+    /// (partner) order, each with the history and touching flag it had in the previous contact
+    /// list (zero if it was not listed).
+    fn rows(&self, rows: Range<usize>) -> ContactRows {
+        let l = self.list;
+        let mut out = ContactRows {
+            end: Vec::with_capacity(rows.len()),
+            partner: Vec::new(),
+            history: Vec::new(),
+            touching: Vec::new(),
+        };
+        for i in rows {
+            let xi = self.position[i];
+            let ri = self.radius[i];
+            let candidates = l.candidate_start[i] as usize..l.candidate_start[i + 1] as usize;
+            for &j in &l.candidate_partner[candidates] {
+                let cut = ri + self.radius[j as usize] + l.contact_skin;
+                if (self.position[j as usize] - xi).norm_squared() < cut * cut {
+                    let (h, t) = self.previous(i, j as usize);
+                    out.partner.push(j);
+                    out.history.push(h);
+                    out.touching.push(t);
+                }
             }
             out.end.push(out.partner.len() as u32);
         }
         out
     }
 
-    /// History and touching flag of the pair (i, j) in the previous list.
+    /// History and touching flag of the pair (i, j) in the previous contact list.
     fn previous(&self, i: usize, j: usize) -> (Vec3, u8) {
         if !self.had_old {
             return (Vec3::zeros(), 0);
@@ -457,6 +583,108 @@ mod tests {
         assert!(
             serial.touching.iter().any(|&t| t == 1),
             "histories were carried"
+        );
+    }
+
+    /// Pairs `(i, j > i)` closer than `r_i + r_j + skin`, by brute force.
+    fn brute_pairs(pos: &[Vec3], r: f64, skin: f64) -> Vec<(u32, u32)> {
+        let mut pairs = Vec::new();
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                if (pos[i] - pos[j]).norm() < 2.0 * r + skin {
+                    pairs.push((i as u32, j as u32));
+                }
+            }
+        }
+        pairs
+    }
+
+    /// The pairs of compressed rows, in row order.
+    fn listed(start: &[u32], partner: &[u32]) -> Vec<(u32, u32)> {
+        (0..start.len() - 1)
+            .flat_map(|i| {
+                partner[start[i] as usize..start[i + 1] as usize]
+                    .iter()
+                    .map(move |&j| (i as u32, j))
+            })
+            .collect()
+    }
+
+    /// The candidate list holds the pairs within the skin, the contact list those within the
+    /// contact skin, both in row and partner order.
+    #[test]
+    fn two_levels_hold_the_pairs_within_their_skins() {
+        let pos = random_positions(600, 0.05, 777);
+        let radius = vec![0.002; pos.len()];
+        let mut list = NeighborList::two_level(0.0008, 0.0001);
+        list.rebuild(&pos, &radius, None);
+        let candidates = listed(&list.candidate_start, &list.candidate_partner);
+        let contacts = listed(&list.start, &list.partner);
+        assert_eq!(candidates, brute_pairs(&pos, 0.002, 0.0008));
+        assert_eq!(contacts, brute_pairs(&pos, 0.002, 0.0001));
+        println!(
+            "{} candidate pairs, {} contact pairs",
+            candidates.len(),
+            contacts.len()
+        );
+        assert!(contacts.len() < candidates.len());
+        assert_eq!((list.builds, list.searches), (1, 1));
+        // The contact skin is clamped to the skin.
+        assert_eq!(NeighborList::two_level(0.0008, 0.01).contact_skin, 0.0008);
+    }
+
+    /// A filter pass after a small motion gives the contact list a fresh search would give,
+    /// with the histories of the pairs that stay listed, and leaves the candidates alone.
+    #[test]
+    fn refilter_equals_a_fresh_search_while_the_candidates_cover_the_motion() {
+        let pos = random_positions(600, 0.05, 4242);
+        let radius = vec![0.002; pos.len()];
+        let mut list = NeighborList::two_level(0.0008, 0.0001);
+        list.rebuild(&pos, &radius, None);
+        for (k, h) in list.history.iter_mut().enumerate() {
+            *h = Vec3::new(k as f64, 1.0, 0.0);
+            list.touching[k] = 1;
+        }
+        let before = list.clone();
+        // Each sphere moves by at most 0.3 mm < (skin - contact_skin) / 2 = 0.35 mm.
+        let step = 0.0003 / 3f64.sqrt();
+        let moved: Vec<Vec3> = pos
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let s = |b: usize| if (k >> b) & 1 == 0 { step } else { -step };
+                p + Vec3::new(s(0), s(1), s(2))
+            })
+            .collect();
+        assert!(list.candidates_cover(0.0003) && !list.candidates_cover(0.00036));
+        let mut fresh = before.clone();
+        list.refilter_on(&moved, &radius, &Team::solo());
+        fresh.rebuild(&moved, &radius, None);
+        assert_eq!(list.candidate_partner, before.candidate_partner);
+        assert_eq!((list.builds, list.searches), (2, 1));
+        assert_eq!(list.start, fresh.start);
+        assert_eq!(list.partner, fresh.partner);
+        assert_eq!(list.history, fresh.history);
+        assert_eq!(list.touching, fresh.touching);
+        let old = listed(&before.start, &before.partner);
+        let kept = listed(&list.start, &list.partner)
+            .iter()
+            .enumerate()
+            .filter(|(k, pair)| {
+                let carried = old.binary_search(pair).map(|o| before.history[o]);
+                assert_eq!(carried.unwrap_or_else(|_| Vec3::zeros()), list.history[*k]);
+                carried.is_ok()
+            })
+            .count();
+        let new = list.len() - kept;
+        println!(
+            "{} contact pairs before, {} after: {kept} kept with their history, {new} new",
+            before.len(),
+            list.len()
+        );
+        assert!(
+            kept > 0 && new > 0,
+            "the motion must keep some pairs and add others"
         );
     }
 

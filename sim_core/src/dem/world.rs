@@ -39,8 +39,13 @@ pub struct DemSettings {
     pub force_time_step: bool,
     /// Gravitational acceleration, m/s^2.
     pub gravity: Vec3,
-    /// Neighbour-list skin, m. Valid: (0, inf).
+    /// Neighbour-list skin, m: the skin of the cell search's candidate list. Valid: (0, inf).
     pub skin: f64,
+    /// Skin of the contact list that the force kernel walks, filtered from the candidates, m
+    /// (see [`super::neighbors`]). `None`: [`DemSettings::DEFAULT_CONTACT_SKIN_FRACTION`] of
+    /// `skin`. Valid: (0, skin]; equal to `skin` gives a one-level list. The state does not
+    /// depend on it; the speed does.
+    pub contact_skin: Option<f64>,
     /// Largest overlap / radius inside the contact law's valid range. Default 0.1.
     pub max_overlap_ratio: f64,
     /// What an overlap beyond `max_overlap_ratio` does.
@@ -58,10 +63,21 @@ pub struct DemSettings {
     /// Steps between two energy checks of the divergence detector (checked when a `run` ends,
     /// once at least this many steps have passed). Valid: >= 1.
     pub energy_check_every: u64,
-    /// Renumber the spheres along a Morton curve every this many neighbour builds (0: never).
+    /// Renumber the spheres along a Morton curve every this many cell searches (0: never).
     /// Keeps the force loop cache-friendly in large packings; sphere `i` of
     /// [`DemWorld::particles`] is then the one with original index `particles().id[i]`.
     pub spatial_sort_every: u64,
+}
+
+impl DemSettings {
+    /// The contact skin when [`DemSettings::contact_skin`] is `None`, as a fraction of the skin.
+    pub const DEFAULT_CONTACT_SKIN_FRACTION: f64 = 0.125;
+
+    /// The contact-list skin in effect, m.
+    pub fn contact_skin(&self) -> f64 {
+        self.contact_skin
+            .unwrap_or(Self::DEFAULT_CONTACT_SKIN_FRACTION * self.skin)
+    }
 }
 
 impl Default for DemSettings {
@@ -71,6 +87,7 @@ impl Default for DemSettings {
             force_time_step: false,
             gravity: Vec3::new(0.0, 0.0, -9.81),
             skin: 0.0008,
+            contact_skin: None,
             max_overlap_ratio: 0.1,
             overlap_policy: OverlapPolicy::Flag,
             impact_velocity: 1.0,
@@ -110,8 +127,10 @@ pub struct Diagnostics {
     pub peak_overlap_ratio: f64,
     /// The first overlap beyond the valid range, if any.
     pub invalid_overlap: Option<OverlapEvent>,
-    /// Neighbour-list builds so far.
+    /// Contact-list builds so far (filter passes, each cell search included).
     pub neighbor_builds: u64,
+    /// Cell searches (candidate-list builds) so far.
+    pub neighbor_searches: u64,
     /// Builds of the sphere-triangle candidate lists so far.
     pub membrane_list_builds: u64,
     /// The first membrane self-intersection, if any.
@@ -139,8 +158,8 @@ pub struct DemWorld {
     wall_history: Vec<Vec3>,
     /// Bit `w` set where sphere `i` touched wall `w` at the last force evaluation.
     wall_touching: Vec<u32>,
-    /// Bit `w` set where sphere `i` was within `r + skin` of wall `w` at the last neighbour
-    /// build: only these walls can touch it before the next build.
+    /// Bit `w` set where sphere `i` was within `r + contact_skin` of wall `w` at the last
+    /// contact-list build: only these walls can touch it before the next build.
     wall_near: Vec<u32>,
     neighbors: NeighborList,
     table: ContactTable,
@@ -151,8 +170,10 @@ pub struct DemWorld {
     time: f64,
     chunk_rows: Vec<Range<usize>>,
     overflow: Vec<Overflow>,
-    /// Upper bound of the distance any sphere moved since the last neighbour build, m.
+    /// Upper bound of the distance any sphere moved since the last contact-list build, m.
     displacement_bound: f64,
+    /// Upper bound of the distance any sphere moved since the last cell search, m.
+    search_displacement_bound: f64,
     /// True when the velocities are at the full step (after [`DemWorld::run`] returns);
     /// inside a run they lag half a step (leapfrog form of velocity Verlet).
     synchronized: bool,
@@ -226,6 +247,20 @@ impl DemWorld {
             });
         }
         check_positive("skin", settings.skin)?;
+        let contact_skin = settings.contact_skin();
+        if !contact_skin.is_finite() {
+            return Err(ConfigError::NotFinite {
+                field: "contact_skin".into(),
+                value: contact_skin,
+                valid: "(0, skin]",
+            });
+        }
+        crate::error::check_derived(
+            contact_skin > 0.0 && contact_skin <= settings.skin,
+            "contact_skin",
+            contact_skin,
+            || format!("(0, {}] (the skin)", settings.skin),
+        )?;
         check_positive("max_overlap_ratio", settings.max_overlap_ratio)?;
         check_positive("impact_velocity", settings.impact_velocity)?;
         check_range(
@@ -269,10 +304,11 @@ impl DemWorld {
         let n = particles.len();
         let mut world = DemWorld {
             wall_history: vec![Vec3::zeros(); n * walls.len()],
-            neighbors: NeighborList::new(settings.skin),
+            neighbors: NeighborList::two_level(settings.skin, settings.contact_skin()),
             overflow: vec![Overflow::new(); settings.threads.max(1)],
             chunk_rows: Vec::new(),
             displacement_bound: 0.0,
+            search_displacement_bound: 0.0,
             synchronized: true,
             particles,
             walls,
@@ -375,6 +411,7 @@ impl DemWorld {
         let (max_v2, bad) = self.integrate(kick, dt);
         self.state_bad = bad;
         self.displacement_bound += max_v2.sqrt() * dt;
+        self.search_displacement_bound += max_v2.sqrt() * dt;
         if !self.boundaries.is_empty() {
             self.boundaries.add_particle_motion(max_v2.sqrt() * dt);
             self.vertex_bad = self.boundaries.integrate(kick, dt, self.settings.gravity);
@@ -449,8 +486,12 @@ impl DemWorld {
             .fold((0.0, false), |a, b| (a.0.max(b.0), a.1 | b.1))
     }
 
-    /// Rebuilds the neighbour list when needed and re-balances the thread chunks.
-    /// The list is rebuilt when the displacement bound exceeds half the skin (or `force`).
+    /// Rebuilds the contact list when needed and re-balances the thread chunks.
+    ///
+    /// The contact list is rebuilt when the displacement bound since its last build exceeds half
+    /// the contact skin (or `force`). It is filtered from the candidates of the last cell search
+    /// while those still cover it ([`NeighborList::candidates_cover`]); otherwise, or when
+    /// `force`, a new cell search comes first (and the spheres are renumbered when due).
     fn update_neighbor_list(&mut self, force: bool) {
         {
             let p = &self.particles;
@@ -458,24 +499,33 @@ impl DemWorld {
                 .update_lists(&p.position, &p.radius, self.neighbors.skin, force);
             self.diagnostics.membrane_list_builds = self.boundaries.builds;
         }
-        if !force && self.displacement_bound <= 0.5 * self.neighbors.skin {
+        if !force && self.displacement_bound <= 0.5 * self.neighbors.contact_skin {
             return;
         }
-        let sort_every = self.settings.spatial_sort_every;
-        if sort_every > 0 && self.neighbors.builds % sort_every == 0 {
-            let p = &self.particles;
-            let order = self.neighbors.spatial_order(&p.position, &p.radius);
-            self.renumber(&order);
-            let p = &self.particles;
+        let p = &self.particles;
+        if !force
+            && self
+                .neighbors
+                .candidates_cover(self.search_displacement_bound)
+        {
             self.neighbors
-                .rebuild_on(&p.position, &p.radius, Some(&order), &self.team);
+                .refilter_on(&p.position, &p.radius, &self.team);
         } else {
-            let p = &self.particles;
-            self.neighbors
-                .rebuild_on(&p.position, &p.radius, None, &self.team);
+            let sort_every = self.settings.spatial_sort_every;
+            if sort_every > 0 && self.neighbors.searches % sort_every == 0 {
+                let order = self.neighbors.spatial_order(&p.position, &p.radius);
+                self.renumber(&order);
+                let p = &self.particles;
+                self.neighbors
+                    .rebuild_on(&p.position, &p.radius, Some(&order), &self.team);
+            } else {
+                self.neighbors
+                    .rebuild_on(&p.position, &p.radius, None, &self.team);
+            }
+            self.search_displacement_bound = 0.0;
         }
         let p = &self.particles;
-        let skin = self.neighbors.skin;
+        let skin = self.neighbors.contact_skin;
         for (i, near) in self.wall_near.iter_mut().enumerate() {
             *near = 0;
             for (w, wall) in self.walls.iter().enumerate() {
@@ -486,6 +536,7 @@ impl DemWorld {
         }
         self.displacement_bound = 0.0;
         self.diagnostics.neighbor_builds = self.neighbors.builds;
+        self.diagnostics.neighbor_searches = self.neighbors.searches;
         self.chunk_rows = balanced_rows(
             &self.neighbors.start,
             &self.neighbors.touching,

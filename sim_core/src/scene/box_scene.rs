@@ -28,15 +28,20 @@ pub struct BoxSceneSpec {
     pub steps: u64,
     /// Gravitational acceleration, m/s^2.
     pub gravity: [f64; 3],
-    /// Neighbour-list skin, m.
+    /// Neighbour-list skin, m (the cell search's candidate list).
     pub neighbor_skin: f64,
+    /// Skin of the contact list that the force kernel walks, m, in (0, neighbor_skin]. Default:
+    /// a quarter of `neighbor_skin` ([`DemSettings::contact_skin`]). The end state does not
+    /// depend on it.
+    #[serde(default)]
+    pub neighbor_contact_skin: Option<f64>,
     /// Largest valid overlap / radius. Default 0.1.
     #[serde(default = "default_overlap_ratio")]
     pub max_overlap_ratio: f64,
     /// Characteristic impact speed for the Hertz contact time, m/s. Default 1.
     #[serde(default = "default_impact_velocity")]
     pub impact_velocity: f64,
-    /// Renumber the spheres spatially every this many neighbour builds (0: never). Default 0.
+    /// Renumber the spheres spatially every this many cell searches (0: never). Default 0.
     #[serde(default)]
     pub spatial_sort_every: u64,
     /// The law variant: `consistent` (default) or `liggghts`.
@@ -221,6 +226,19 @@ impl BoxSceneSpec {
             force_time_step: self.force_time_step,
             gravity: Vec3::from(check_finite3("box_scene.gravity", self.gravity)?),
             skin: check_positive("box_scene.neighbor_skin", self.neighbor_skin)?,
+            contact_skin: self
+                .neighbor_contact_skin
+                .map(|s| {
+                    let s = check_positive("box_scene.neighbor_contact_skin", s)?;
+                    crate::error::check_derived(
+                        s <= self.neighbor_skin,
+                        "box_scene.neighbor_contact_skin",
+                        s,
+                        || format!("(0, {}] (neighbor_skin)", self.neighbor_skin),
+                    )?;
+                    Ok::<f64, ConfigError>(s)
+                })
+                .transpose()?,
             max_overlap_ratio: check_positive(
                 "box_scene.max_overlap_ratio",
                 self.max_overlap_ratio,

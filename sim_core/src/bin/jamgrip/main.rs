@@ -546,6 +546,7 @@ fn bench(
     println!("mean_coordination: {:.6}", world.mean_coordination());
     println!("max_overlap_ratio: {:.6}", d.peak_overlap_ratio);
     println!("neighbor_builds: {}", d.neighbor_builds);
+    println!("neighbor_searches: {}", d.neighbor_searches);
     println!("bytes_per_particle: {:.1}", held as f64 / n as f64);
     if let Some(ev) = d.invalid_overlap {
         println!(
