@@ -446,18 +446,73 @@ fn phase_colour(phase: Phase) -> RGBColor {
     }
 }
 
+/// What the Fig. 2 chart draws of one cycle: the same from a run's result and from its rows of
+/// the study's `data.csv` (`--plot-only`).
+#[derive(Debug, Clone, PartialEq)]
+struct SignalChart {
+    /// Each phase and its start time, s, in order.
+    phases: Vec<(Phase, f64)>,
+    /// (time s, force z N) of each sample.
+    samples: Vec<(f64, f64)>,
+    /// The largest pulling force of the pull, N.
+    holding_force: f64,
+    /// (time s, force z N) of the sample that closes the pull period whose force is the
+    /// holding force, if the pull has a period.
+    dot: Option<(f64, f64)>,
+}
+
+impl SignalChart {
+    fn of(r: &GripResult) -> Self {
+        SignalChart {
+            phases: r.phases.iter().map(|b| (b.phase, b.time)).collect(),
+            samples: r.signal.iter().map(|s| (s.time, s.force_z)).collect(),
+            holding_force: r.holding_force,
+            dot: r
+                .periods()
+                .filter(|(phase, _)| *phase == Phase::Pull)
+                .min_by(|a, b| a.1.force_z.total_cmp(&b.1.force_z))
+                .map(|(_, s)| (s.time, s.force_z)),
+        }
+    }
+
+    /// From the `(phase, time s, force z N)` rows of one cycle, in time order. A row's phase is
+    /// the phase from its time on (so a phase starts at its first row), and its force is the
+    /// mean over the period before it, which ran in the previous row's phase: the holding force
+    /// is the largest pull of the rows whose previous row is in the pull, as the process takes it.
+    fn from_rows(rows: &[(Phase, f64, f64)]) -> Self {
+        let mut phases: Vec<(Phase, f64)> = Vec::new();
+        for &(phase, time, _) in rows {
+            if phases.last().is_none_or(|&(p, _)| p != phase) {
+                phases.push((phase, time));
+            }
+        }
+        let dot = rows
+            .windows(2)
+            .filter(|w| w[0].0 == Phase::Pull)
+            .map(|w| (w[1].1, w[1].2))
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        SignalChart {
+            phases,
+            samples: rows.iter().map(|&(_, t, f)| (t, f)).collect(),
+            holding_force: dot.map_or(0.0, |(_, f)| (-f).max(0.0)),
+            dot,
+        }
+    }
+}
+
 /// Draws one load-cell signal with its phases shaded and the holding force marked.
 fn draw_signal(
     area: &DrawingArea<BitMapBackend, plotters::coord::Shift>,
     title: &str,
-    r: &GripResult,
+    r: &SignalChart,
     colour: RGBColor,
 ) -> Res {
-    let t0 = r.phases.first().map_or(0.0, |b| b.time);
-    let t1 = r.signal.last().map_or(t0 + 1e-3, |s| s.time).max(t0 + 1e-3);
-    let (lo, hi) = r.signal.iter().fold((0.0f64, 0.0f64), |(lo, hi), s| {
-        (lo.min(s.force_z), hi.max(s.force_z))
-    });
+    let t0 = r.phases.first().map_or(0.0, |b| b.1);
+    let t1 = r.samples.last().map_or(t0 + 1e-3, |s| s.0).max(t0 + 1e-3);
+    let (lo, hi) = r
+        .samples
+        .iter()
+        .fold((0.0f64, 0.0f64), |(lo, hi), s| (lo.min(s.1), hi.max(s.1)));
     let pad = 0.08 * (hi - lo).max(0.1);
     let (lo, hi) = (lo - pad, hi + pad);
     let mut chart = ChartBuilder::on(area)
@@ -473,11 +528,11 @@ fn draw_signal(
         .y_desc("force z [N]")
         .label_style(("sans-serif", 14))
         .draw()?;
-    for (k, b) in r.phases.iter().enumerate() {
-        let end = r.phases.get(k + 1).map_or(t1, |n| n.time);
+    for (k, &(phase, start)) in r.phases.iter().enumerate() {
+        let end = r.phases.get(k + 1).map_or(t1, |n| n.1);
         chart.draw_series(std::iter::once(Rectangle::new(
-            [(b.time - t0, lo), (end - t0, hi)],
-            phase_colour(b.phase).filled(),
+            [(start - t0, lo), (end - t0, hi)],
+            phase_colour(phase).filled(),
         )))?;
     }
     // The names go on top of all shading. A name is kept 7 % of the span inside the right
@@ -485,12 +540,12 @@ fn draw_signal(
     // higher, so the names of short phases (fluidize, relaxation, pull) stay legible.
     let span = t1 - t0;
     let (mut last_x, mut row) = (f64::NEG_INFINITY, 0u32);
-    for b in r.phases.iter().filter(|b| b.phase != Phase::Done) {
-        let x = (b.time - t0 + 0.002 * span).min(0.93 * span);
+    for &(phase, start) in r.phases.iter().filter(|b| b.0 != Phase::Done) {
+        let x = (start - t0 + 0.002 * span).min(0.93 * span);
         row = if x - last_x < 0.08 * span { row + 1 } else { 0 };
         last_x = x;
         chart.draw_series(std::iter::once(Text::new(
-            b.phase.name().to_string(),
+            phase.name().to_string(),
             (x, lo + (0.04 + 0.06 * f64::from(row)) * (hi - lo)),
             ("sans-serif", 13).into_font().color(&RGBColor(40, 70, 140)),
         )))?;
@@ -501,19 +556,15 @@ fn draw_signal(
     ))?;
     chart
         .draw_series(LineSeries::new(
-            r.signal.iter().map(|s| (s.time - t0, s.force_z)),
+            r.samples.iter().map(|&(t, f)| (t - t0, f)),
             colour.stroke_width(2),
         ))?
         .label(format!("holding force {:.3} N", r.holding_force))
         .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], colour.stroke_width(2)));
     // The dot: the pull period whose force is the holding force.
-    if let Some((_, s)) = r
-        .periods()
-        .filter(|(phase, _)| *phase == Phase::Pull)
-        .min_by(|a, b| a.1.force_z.total_cmp(&b.1.force_z))
-    {
+    if let Some((t, f)) = r.dot {
         chart.draw_series(std::iter::once(Circle::new(
-            (s.time - t0, s.force_z),
+            (t - t0, f),
             6,
             colour.filled(),
         )))?;
@@ -580,11 +631,26 @@ pub fn force_signal(
         }
     }
     std::fs::write(out.join("data.csv"), csv)?;
+    std::fs::write(out.join("inputs.txt"), study_inputs(fidelity, soft, rigid)?)?;
+    let charts: Vec<(&str, SignalChart)> = runs
+        .iter()
+        .map(|(m, r, _)| (*m, SignalChart::of(r)))
+        .collect();
+    draw_force_signal(out, &charts, fidelity, &materials)
+}
+
+/// Draws `out/plot.png`: one panel per material's signal, titled with the scene's grain E.
+fn draw_force_signal(
+    out: &Path,
+    charts: &[(&str, SignalChart)],
+    fidelity: Fidelity,
+    materials: &[(&str, GripperSpec); 2],
+) -> Res {
     let png = out.join("plot.png");
     let root = BitMapBackend::new(&png, (1000, 900)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 1));
-    for ((material, r, _), (area, colour)) in runs.iter().zip(
+    for ((material, chart), (area, colour)) in charts.iter().zip(
         panels
             .iter()
             .zip([RGBColor(31, 119, 180), RGBColor(255, 127, 14)]),
@@ -598,12 +664,101 @@ pub fn force_signal(
                 .grain
                 .youngs_modulus
         );
-        draw_signal(area, &title, r, colour)?;
+        draw_signal(area, &title, chart, colour)?;
     }
     root.present()?;
     println!("csv: {}", out.join("data.csv").display());
     println!("plot: {}", png.display());
     Ok(())
+}
+
+/// The soft and the rigid signal of a force-signal `data.csv`, in that order: each material's
+/// `(phase, time s, force z N)` rows in file order (columns found by name).
+fn read_signal_rows(csv: &Path) -> Result<[(&'static str, Vec<(Phase, f64, f64)>); 2], String> {
+    let t = CsvTable::read(csv)?;
+    let (m, time, force, phase) = (
+        t.col("material")?,
+        t.col("time_s")?,
+        t.col("force_z_n")?,
+        t.col("phase")?,
+    );
+    let mut out = [("soft", Vec::new()), ("rigid", Vec::new())];
+    for row in &t.rows {
+        let material = t.field(row, m)?;
+        let k = match material {
+            "soft" => 0,
+            "rigid" => 1,
+            other => {
+                return Err(format!(
+                    "{} line {}: material `{other}` is neither soft nor rigid",
+                    csv.display(),
+                    row.0
+                ))
+            }
+        };
+        let name = t.field(row, phase)?;
+        let phase = Phase::ALL
+            .into_iter()
+            .find(|p| p.name() == name)
+            .ok_or_else(|| {
+                format!(
+                    "{} line {}: phase `{name}` is not one of fluidize, immersion, relaxation, \
+                     evacuation, pull, done",
+                    csv.display(),
+                    row.0
+                )
+            })?;
+        let (time, force): (f64, f64) = (t.parse(row, time)?, t.parse(row, force)?);
+        if out[k].1.last().is_some_and(|&(_, before, _)| time < before) {
+            return Err(format!(
+                "{} line {}: time {time} s is before the previous {material} row's",
+                csv.display(),
+                row.0
+            ));
+        }
+        out[k].1.push((phase, time, force));
+    }
+    for (material, rows) in &out {
+        if rows.is_empty() {
+            return Err(format!("{}: no {material} rows", csv.display()));
+        }
+    }
+    Ok(out)
+}
+
+/// `jamgrip force-signal --plot-only`: redraws `out/plot.png` from `out/data.csv`. The scenes
+/// give only the panels' titles (grain E); if `out/inputs.txt` exists, they and the fidelity
+/// must be the ones it names.
+pub fn redraw_force_signal(soft: &Path, rigid: &Path, fidelity: Fidelity, out: &Path) -> Res {
+    super::studies::register_font()?;
+    let inputs = study_inputs(fidelity, soft, rigid)?;
+    if let Ok(before) = std::fs::read_to_string(out.join("inputs.txt")) {
+        if inputs_key(&before) != inputs_key(&inputs) {
+            return Err(format!(
+                "--plot-only: {} was made from other inputs:\n{before}these are:\n{inputs}",
+                out.join("data.csv").display()
+            )
+            .into());
+        }
+    }
+    let rows = read_signal_rows(&out.join("data.csv"))?;
+    let charts: Vec<(&str, SignalChart)> = rows
+        .iter()
+        .map(|(m, r)| (*m, SignalChart::from_rows(r)))
+        .collect();
+    for (material, c) in &charts {
+        say(&format!(
+            "{material}: {} rows, {} phases, holding force {:.6} N",
+            c.samples.len(),
+            c.phases.len(),
+            c.holding_force
+        ));
+    }
+    let materials = [
+        ("soft", GripperSpec::load(soft)?),
+        ("rigid", GripperSpec::load(rigid)?),
+    ];
+    draw_force_signal(out, &charts, fidelity, &materials)
 }
 
 /// The columns of the repeatability `data.csv`, in order.
@@ -1666,6 +1821,141 @@ mod tests {
         assert!(e.contains("other inputs"), "{e}");
         assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
         assert_eq!(std::fs::read_to_string(dir.join("inputs.txt")).unwrap(), c);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The committed Fig. 2 data of the cup scene read back: the holding forces of its run log
+    /// (1.4367 N soft, 1.0861 N rigid), the six phases in order, and the dot at the holding force.
+    #[test]
+    fn the_force_signal_chart_reads_back_from_the_committed_csv() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let csv = root.join("results/force-signal-cup-membrane/data.csv");
+        let rows = read_signal_rows(&csv).unwrap();
+        for ((material, rows), logged) in rows.iter().zip([1.4367, 1.0861]) {
+            let c = SignalChart::from_rows(rows);
+            let order: Vec<Phase> = c.phases.iter().map(|p| p.0).collect();
+            println!(
+                "{material}: {} rows, phases {order:?}, holding force {:.6} N (log: {logged} N), dot {:?}",
+                c.samples.len(),
+                c.holding_force,
+                c.dot
+            );
+            assert_eq!(order, Phase::ALL.to_vec());
+            assert!((c.holding_force - logged).abs() < 5e-5, "{material}");
+            assert_eq!(c.dot.map(|d| -d.1), Some(c.holding_force));
+            assert_eq!(
+                c.phases[0].1, rows[0].1,
+                "the chart starts with the first row"
+            );
+        }
+    }
+
+    /// A run's chart and the chart read back from the CSV the study writes of it agree: the same
+    /// phase starts and samples to the CSV's digits, the same holding force and dot.
+    #[test]
+    fn the_force_signal_chart_of_a_run_equals_the_one_read_back() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let spec = GripperSpec::load(&root.join("params/gripper_eps_cup.yaml")).unwrap();
+        let (r, _) = run_cycle_from(&spec, Fidelity::Coarse, 1, "soft", None).unwrap();
+        let run = SignalChart::of(&r);
+        // The rows as the study writes them (time to 1 us, force to 1 uN).
+        let rows: Vec<(Phase, f64, f64)> = r
+            .signal
+            .iter()
+            .map(|s| {
+                let round =
+                    |v: f64, digits: i32| (v * 10f64.powi(digits)).round() / 10f64.powi(digits);
+                (s.phase, round(s.time, 6), round(s.force_z, 6))
+            })
+            .collect();
+        let back = SignalChart::from_rows(&rows);
+        println!(
+            "coarse soft cycle: {} samples, holding {:.6} N (run) / {:.6} N (read back), phases {:?}",
+            run.samples.len(),
+            run.holding_force,
+            back.holding_force,
+            back.phases
+        );
+        assert!(run.holding_force > 0.0, "the coarse cup cycle holds");
+        assert_eq!(run.phases.len(), back.phases.len());
+        for (a, b) in run.phases.iter().zip(&back.phases) {
+            assert_eq!(a.0, b.0);
+            assert!(
+                (a.1 - b.1).abs() <= 5e-7,
+                "{:?} starts at {} s, read back {} s",
+                a.0,
+                a.1,
+                b.1
+            );
+        }
+        assert!((run.holding_force - back.holding_force).abs() <= 5e-7);
+        let (d, e) = (run.dot.unwrap(), back.dot.unwrap());
+        assert!(
+            (d.0 - e.0).abs() <= 5e-7 && (d.1 - e.1).abs() <= 5e-7,
+            "{d:?} {e:?}"
+        );
+    }
+
+    #[test]
+    fn force_signal_plot_only_redraws_and_refuses_other_inputs_or_bad_rows() {
+        let dir = std::env::temp_dir().join(format!("jamgrip-fs-redraw-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let (soft, rigid) = (
+            root.join("params/gripper_eps_cup.yaml"),
+            root.join("params/gripper_glass_cup.yaml"),
+        );
+        let header = "material,time_s,force_z_n,phase\n";
+        let good = format!(
+            "{header}soft,0.1,0,fluidize\nsoft,0.2,5,immersion\nsoft,0.3,4,pull\nsoft,0.4,-2,pull\n\
+             soft,0.5,-1,done\nrigid,0.1,0,fluidize\nrigid,0.2,1,pull\nrigid,0.3,2,done\n"
+        );
+        std::fs::write(dir.join("data.csv"), &good).unwrap();
+        redraw_force_signal(&soft, &rigid, Fidelity::Full, &dir).unwrap();
+        assert!(dir.join("plot.png").exists());
+        let rows = read_signal_rows(&dir.join("data.csv")).unwrap();
+        let c = SignalChart::from_rows(&rows[0].1);
+        // The pull periods end at 0.4 s (-2 N) and 0.5 s (-1 N); 0.3 s closes the immersion's.
+        assert_eq!(c.dot, Some((0.4, -2.0)));
+        assert_eq!(c.holding_force, 2.0);
+        assert_eq!(
+            SignalChart::from_rows(&rows[1].1).holding_force,
+            0.0,
+            "a pull that never pulls holds nothing"
+        );
+        // Other inputs named by inputs.txt.
+        let other = study_inputs(Fidelity::Coarse, &soft, &rigid).unwrap();
+        std::fs::write(dir.join("inputs.txt"), other).unwrap();
+        let e = redraw_force_signal(&soft, &rigid, Fidelity::Full, &dir)
+            .unwrap_err()
+            .to_string();
+        println!("{e}");
+        assert!(e.contains("other inputs"), "{e}");
+        std::fs::remove_file(dir.join("inputs.txt")).unwrap();
+        for (bad, says, line) in [
+            ("soft,0.1,0,squeeze\n", "phase `squeeze`", "line 2"),
+            (
+                "soft,0.1,0,pull\nsoft,0.05,0,pull\n",
+                "before the previous soft row",
+                "line 3",
+            ),
+            ("wood,0.1,0,pull\n", "material `wood`", "line 2"),
+            ("soft,0.1,x,pull\n", "force_z_n", "line 2"),
+        ] {
+            std::fs::write(
+                dir.join("data.csv"),
+                format!("{header}{bad}rigid,0.1,0,pull\n"),
+            )
+            .unwrap();
+            let e = redraw_force_signal(&soft, &rigid, Fidelity::Full, &dir)
+                .unwrap_err()
+                .to_string();
+            println!("{e}");
+            assert!(e.contains(says) && e.contains(line), "{e}");
+        }
+        std::fs::write(dir.join("data.csv"), format!("{header}soft,0.1,0,pull\n")).unwrap();
+        let e = read_signal_rows(&dir.join("data.csv")).unwrap_err();
+        assert!(e.contains("no rigid rows"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -219,6 +219,10 @@ enum Command {
         /// reads the same files).
         #[arg(long)]
         packing_dir: Option<PathBuf>,
+        /// Only redraw --out/plot.png from --out/data.csv (no runs; the scenes give the titles'
+        /// E and must match --out/inputs.txt where it exists).
+        #[arg(long)]
+        plot_only: bool,
     },
     /// Holding forces of independent packings (seeds 1..=N) for soft and rigid particles, their
     /// means and the ratio of the means (paper Fig. 3): CSV and PNG in --out.
@@ -396,7 +400,11 @@ fn main() -> ExitCode {
             out,
             jobs,
             packing_dir,
+            plot_only,
         } => gripper_level(&soft, fidelity).and_then(|f| {
+            if plot_only {
+                return grip_studies::redraw_force_signal(&soft, &rigid, f, &out);
+            }
             let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
             grip_studies::force_signal(&soft, &rigid, f, &runner, &out)
         }),
