@@ -4,10 +4,13 @@
 # filled beyond its own size), no fluidizing overpressure, 40 mm of stage travel after contact.
 # Otherwise exactly the scene of the matching params/gripper_*.yaml, whose comments cite the
 # materials. Measured at full fidelity over six packings (jamgrip repeatability --fidelity full
-# --soft params/gripper_eps_cup.yaml --rigid params/gripper_glass_cup.yaml --seeds 6; README):
-# EPS lifts the object during the evacuation in 4 of 6 packings (seed 1: -0.24 N at 81 kPa) and
-# holds 0.257 +- 0.253 N; glass never lifts (it keeps pushing through the evacuation) and holds
-# 0.250 +- 0.300 N: a ratio of the means of 1.03, not the experiment's 19.
+# --soft params/gripper_eps_cup.yaml --rigid params/gripper_glass_cup.yaml --seeds 6; README,
+# "Contacts through the membrane"): EPS lifts the object during the evacuation in all 6 packings
+# (1.1-3.4 N; seed 1: -1.79 N at 85.6 kPa) and holds 1.96 +- 0.85 N; glass never lifts (it keeps
+# pushing through the evacuation) and holds 0.35 +- 0.45 N: a ratio of the means of 5.6, not
+# the experiment's 19. (Before the object stopped touching grains through the membrane: 0.257
+# and 0.250 N, ratio 1.03.) This comment changed after that study, so its inputs.txt no longer
+# matches this file and `--resume` of results/repeatability-cup-membrane refuses it.
 gripper_sim:
   ros__parameters:
     gripper:
