@@ -162,6 +162,31 @@ fn unknown_material_and_bad_wall_are_rejected() {
 }
 
 #[test]
+fn the_contact_skin_of_a_box_scene_is_validated() {
+    for (tag, value, says) in [
+        ("cs-big", "0.0009", "(0, 0.0008] (neighbor_skin)"),
+        ("cs-neg", "-0.0001", "(0, inf)"),
+    ] {
+        expect_field_error(
+            load_modified(
+                tag,
+                "neighbor_skin: 0.0008",
+                &format!("neighbor_skin: 0.0008\n      neighbor_contact_skin: {value}"),
+            ),
+            "box_scene.neighbor_contact_skin",
+            says,
+        );
+    }
+    let scene = load_modified(
+        "cs-ok",
+        "neighbor_skin: 0.0008",
+        "neighbor_skin: 0.0008\n      neighbor_contact_skin: 0.0002",
+    )
+    .expect("a contact skin within the skin");
+    assert_eq!(scene.settings.contact_skin(), 0.0002);
+}
+
+#[test]
 fn syntax_errors_and_missing_files_are_reported() {
     let err = load_modified("yaml", "steps: 40000", "steps: [40000")
         .err()
@@ -275,6 +300,27 @@ fn settings_are_validated() {
             "impact_velocity",
             DemSettings {
                 impact_velocity: f64::INFINITY,
+                ..settings(1e-6)
+            },
+        ),
+        (
+            "contact_skin = 0.001 is out of range: valid range is (0, 0.0008]",
+            DemSettings {
+                contact_skin: Some(0.001),
+                ..settings(1e-6)
+            },
+        ),
+        (
+            "contact_skin = 0 is out of range",
+            DemSettings {
+                contact_skin: Some(0.0),
+                ..settings(1e-6)
+            },
+        ),
+        (
+            "contact_skin = NaN is not finite",
+            DemSettings {
+                contact_skin: Some(f64::NAN),
                 ..settings(1e-6)
             },
         ),

@@ -31,7 +31,7 @@ pub struct BoxSceneSpec {
     /// Neighbour-list skin, m (the cell search's candidate list).
     pub neighbor_skin: f64,
     /// Skin of the contact list that the force kernel walks, m, in (0, neighbor_skin]. Default:
-    /// a quarter of `neighbor_skin` ([`DemSettings::contact_skin`]). The end state does not
+    /// an eighth of `neighbor_skin` ([`DemSettings::contact_skin`]). The end state does not
     /// depend on it.
     #[serde(default)]
     pub neighbor_contact_skin: Option<f64>,
