@@ -512,7 +512,7 @@ impl DemWorld {
                 .refilter_on(&p.position, &p.radius, &self.team);
         } else {
             let sort_every = self.settings.spatial_sort_every;
-            if sort_every > 0 && self.neighbors.searches % sort_every == 0 {
+            if sort_every > 0 && self.neighbors.searches.is_multiple_of(sort_every) {
                 let order = self.neighbors.spatial_order(&p.position, &p.radius);
                 self.renumber(&order);
                 let p = &self.particles;

@@ -672,9 +672,12 @@ fn draw_force_signal(
     Ok(())
 }
 
-/// The soft and the rigid signal of a force-signal `data.csv`, in that order: each material's
-/// `(phase, time s, force z N)` rows in file order (columns found by name).
-fn read_signal_rows(csv: &Path) -> Result<[(&'static str, Vec<(Phase, f64, f64)>); 2], String> {
+/// One material's `(phase, time s, force z N)` rows of a force-signal `data.csv`, in file order.
+type SignalRows = Vec<(Phase, f64, f64)>;
+
+/// The soft and the rigid signal of a force-signal `data.csv`, in that order (columns found by
+/// name).
+fn read_signal_rows(csv: &Path) -> Result<[(&'static str, SignalRows); 2], String> {
     let t = CsvTable::read(csv)?;
     let (m, time, force, phase) = (
         t.col("material")?,
