@@ -431,6 +431,16 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
         }
         assert_eq!(base, cup, "{plain} with the cup edits");
     }
+    // The friction sweep is the cup sweep with EPS's grain friction, and nothing else.
+    let mut sweep = scene("gripper_sweep_cup.yaml");
+    let with_friction = scene("gripper_sweep_cup_friction.yaml");
+    with_friction.validate().expect("valid");
+    assert_eq!(sweep.grain.friction, 0.16);
+    sweep.grain.friction = scene("gripper_eps_cup.yaml").grain.friction;
+    assert_eq!(
+        sweep, with_friction,
+        "gripper_sweep_cup.yaml with the EPS friction"
+    );
 }
 
 /// The coarse cup scene holds the object, so its cycle has a profile at the holding force:
