@@ -19,7 +19,7 @@ gripper_sim:
         youngs_modulus: 1.0e7         # Pa
         poisson_ratio: 0.1
         restitution: 0.5              # Table 1
-        friction: 0.16                # Table 1 (kept equal for soft and rigid: only stiffness differs)
+        friction: 0.16                # Table 1. EPS on EPS is 0.5 (params/gripper_eps_cup.yaml, which has it; README, "Grain friction")
         density: 30.0                 # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926

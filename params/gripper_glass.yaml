@@ -19,7 +19,7 @@ gripper_sim:
         youngs_modulus: 1.0e9         # Pa (glass: 6.3e10, capped)
         poisson_ratio: 0.22
         restitution: 0.5              # Table 1
-        friction: 0.16                # Table 1 (kept equal for soft and rigid: only stiffness differs)
+        friction: 0.16                # Table 1, the paper's value for its grains (EPS on EPS: 0.5, in the EPS cup scene)
         density: 2500.0               # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926

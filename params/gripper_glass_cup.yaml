@@ -9,8 +9,10 @@
 # (1.1-3.4 N; seed 1: -1.79 N at 85.6 kPa) and holds 1.96 +- 0.85 N; glass never lifts (it keeps
 # pushing through the evacuation) and holds 0.35 +- 0.45 N: a ratio of the means of 5.6, not
 # the experiment's 19. (Before the object stopped touching grains through the membrane: 0.257
-# and 0.250 N, ratio 1.03.) This comment changed after that study, so its inputs.txt no longer
-# matches this file and `--resume` of results/repeatability-cup-membrane refuses it.
+# and 0.250 N, ratio 1.03.) With EPS's own grain friction (0.5) in the EPS cup scene: 11.80 +-
+# 1.38 N against this scene's 0.35 +- 0.45 N, a ratio of 33.5 (results/repeatability-cup-friction,
+# README "Grain friction"). This comment changed after both studies, so their inputs.txt no
+# longer match this file and `--resume` of either refuses it.
 gripper_sim:
   ros__parameters:
     gripper:
@@ -28,7 +30,7 @@ gripper_sim:
         youngs_modulus: 1.0e9         # Pa (glass: 6.3e10, capped)
         poisson_ratio: 0.22
         restitution: 0.5              # Table 1
-        friction: 0.16                # Table 1 (kept equal for soft and rigid: only stiffness differs)
+        friction: 0.16                # Table 1, the paper's value for its grains (EPS on EPS: 0.5, in the EPS cup scene)
         density: 2500.0               # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
