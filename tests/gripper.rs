@@ -490,3 +490,32 @@ fn the_coarse_cup_grips_holding_profile_sums_to_the_holding_force() {
         "friction {friction} N against {grains} x {normal} N"
     );
 }
+
+/// Mass scaling lengthens the process step at the default fraction too: with
+/// `time_step_fraction` null the process runs at 0.1 of the scaled world's critical step, longer
+/// than the unscaled one by s^(2/5) to s^(1/2). (Before, the step stayed the settling world's
+/// when the fraction was null: the full-fidelity cup cycle ran at the same 1.81e-6 s with s = 3
+/// and s = 10.)
+#[test]
+fn mass_scaling_lengthens_the_step_at_the_default_fraction() {
+    let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    spec.time_step_fraction = None;
+    let packing = spec.pack().unwrap();
+    let step_at = |scale: f64| {
+        let mut s = spec.clone();
+        s.process_mass_scale = scale;
+        let rig = s.rig(&packing, 1, &mut |_, _| {}).unwrap();
+        let critical = rig.world.limits().critical();
+        (rig.world.time_step(), critical)
+    };
+    let (plain, plain_critical) = step_at(1.0);
+    let (scaled, scaled_critical) = step_at(10.0);
+    let ratio = scaled / plain;
+    println!(
+        "process step: s = 1 {plain:.4e} s (critical {plain_critical:.4e}), s = 10 {scaled:.4e} s \
+         (critical {scaled_critical:.4e}); ratio {ratio:.4} (in [10^0.4 = 2.5119, 10^0.5 = 3.1623])"
+    );
+    assert_eq!(plain, 0.1 * plain_critical);
+    assert_eq!(scaled, 0.1 * scaled_critical);
+    assert!(ratio >= 10f64.powf(0.4) - 1e-9 && ratio <= 10f64.sqrt() + 1e-9);
+}

@@ -31,8 +31,8 @@ use serde::{Deserialize, Serialize};
 use super::hollow_sphere::{flatness, SheetSpec};
 use super::packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
 use crate::dem::{
-    ContactTable, ContactVariant, DemSettings, DemWorld, KinematicSphere, MaterialId, MaterialSpec,
-    PairOverride, Particles, Vec3,
+    timestep::DEFAULT_STEP_FRACTION, ContactTable, ContactVariant, DemSettings, DemWorld,
+    KinematicSphere, MaterialId, MaterialSpec, PairOverride, Particles, Vec3,
 };
 use crate::error::{check_positive, check_range, ConfigError};
 use crate::fidelity::Recipe;
@@ -738,11 +738,16 @@ impl GripperSpec {
         }
     }
 
-    /// Sets `time_step_fraction` of the world's critical step, when the spec asks for one.
+    /// Sets `time_step_fraction` (null: [`DEFAULT_STEP_FRACTION`]) of the world's critical step,
+    /// unless the spec fixes `time_step`. After [`DemWorld::scale_inertia`] this is what
+    /// lengthens the step; a world keeps the step it was built with until told otherwise.
     fn apply_step_fraction(&self, world: &mut DemWorld) -> Result<(), ConfigError> {
-        match (self.time_step, self.time_step_fraction) {
-            (None, Some(f)) => world.set_time_step(f * world.limits().critical(), false),
-            _ => Ok(()),
+        match self.time_step {
+            Some(_) => Ok(()),
+            None => {
+                let fraction = self.time_step_fraction.unwrap_or(DEFAULT_STEP_FRACTION);
+                world.set_time_step(fraction * world.limits().critical(), false)
+            }
         }
     }
 
