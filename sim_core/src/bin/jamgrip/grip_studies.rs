@@ -1827,14 +1827,25 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
-    /// The committed Fig. 2 data of the cup scene read back: the holding forces of its run log
-    /// (1.4367 N soft, 1.0861 N rigid), the six phases in order, and the dot at the holding force.
+    /// The committed Fig. 2 data of the cup scene read back: the holding forces of their run logs
+    /// (grain friction 0.16: 1.4367 N soft, 1.0861 N rigid; EPS's 0.5: 12.0063 N soft, the same
+    /// rigid run), the six phases in order, and the dot at the holding force.
     #[test]
     fn the_force_signal_chart_reads_back_from_the_committed_csv() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-        let csv = root.join("results/force-signal-cup-membrane/data.csv");
-        let rows = read_signal_rows(&csv).unwrap();
-        for ((material, rows), logged) in rows.iter().zip([1.4367, 1.0861]) {
+        for (study, logs) in [
+            ("force-signal-cup-membrane", [1.4367, 1.0861]),
+            ("force-signal-cup-friction", [12.0063, 1.0861]),
+        ] {
+            let csv = root.join("results").join(study).join("data.csv");
+            read_back_signal(&csv, logs);
+        }
+    }
+
+    fn read_back_signal(csv: &Path, logs: [f64; 2]) {
+        let rows = read_signal_rows(csv).unwrap();
+        println!("{}", csv.display());
+        for ((material, rows), logged) in rows.iter().zip(logs) {
             let c = SignalChart::from_rows(rows);
             let order: Vec<Phase> = c.phases.iter().map(|p| p.0).collect();
             println!(
