@@ -25,7 +25,7 @@ type Res = Result<(), Box<dyn std::error::Error>>;
 static BARS: LazyLock<MultiProgress> = LazyLock::new(MultiProgress::new);
 
 /// A bar over simulated time (microseconds), the message naming the run and phase.
-fn time_bar(total_s: f64) -> ProgressBar {
+pub(super) fn time_bar(total_s: f64) -> ProgressBar {
     let bar = BARS.add(ProgressBar::new((total_s * 1e6) as u64));
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {percent}% {msg} [{elapsed_precise}]")
@@ -35,7 +35,7 @@ fn time_bar(total_s: f64) -> ProgressBar {
 }
 
 /// Prints a line to stdout without tearing the progress bars of concurrent cycles.
-fn say(line: &str) {
+pub(super) fn say(line: &str) {
     BARS.suspend(|| println!("{line}"));
 }
 
@@ -73,7 +73,7 @@ impl Runner {
     }
 
     /// The packing of `spec` (a spec at its fidelity): from the packing directory, else made.
-    fn pack(&self, spec: &GripperSpec) -> Result<Packing, String> {
+    pub(super) fn pack(&self, spec: &GripperSpec) -> Result<Packing, String> {
         match &self.packing_dir {
             Some(dir) => packing_file::load_or_pack(spec, &dir.join(packing_file::file_name(spec)))
                 .map_err(|e| e.to_string()),
@@ -114,7 +114,7 @@ impl Runner {
     /// After each task `done` sees the results so far (None where not finished), so a study
     /// can write its CSV as it goes. The first error stops the tasks not yet started and is
     /// returned once the running ones end.
-    fn run_all<T: Send>(
+    pub(super) fn run_all<T: Send>(
         &self,
         n: usize,
         task: impl Fn(usize) -> Result<T, String> + Sync,
@@ -877,11 +877,21 @@ fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
     Ok(kept)
 }
 
-/// What a repeatability study's rows depend on besides the code: the fidelity and the bytes of
-/// the two scene files (FNV-1a 64), one `key: value` per line, with the files' paths on lines
-/// of their own. Written to `inputs.txt` beside `data.csv`; `--resume` refuses to add rows to a
-/// table made from other inputs.
+/// What a soft-and-rigid study's rows depend on besides the code: [`inputs_of`] the fidelity
+/// and the two scene files.
 fn study_inputs(fidelity: Fidelity, soft: &Path, rigid: &Path) -> Result<String, String> {
+    inputs_of(fidelity, &[], &[("soft", soft), ("rigid", rigid)])
+}
+
+/// What a study's rows depend on besides the code: the fidelity, the study's own `params`
+/// (`key: value`) and the bytes of its scene `files` (FNV-1a 64), one `key: value` per line,
+/// with the files' paths on lines of their own. Written to `inputs.txt` beside `data.csv`;
+/// `--resume` refuses to add rows to a table made from other inputs.
+pub(super) fn inputs_of(
+    fidelity: Fidelity,
+    params: &[(&str, String)],
+    files: &[(&str, &Path)],
+) -> Result<String, String> {
     let digest = |path: &Path| -> Result<String, String> {
         let bytes =
             std::fs::read(path).map_err(|e| format!("{}: cannot read it: {e}", path.display()))?;
@@ -890,14 +900,17 @@ fn study_inputs(fidelity: Fidelity, soft: &Path, rigid: &Path) -> Result<String,
         });
         Ok(format!("{hash:016x}"))
     };
-    Ok(format!(
-        "fidelity: {}\nsoft_fnv1a64: {}\nrigid_fnv1a64: {}\nsoft_file: {}\nrigid_file: {}\n",
-        fidelity.name(),
-        digest(soft)?,
-        digest(rigid)?,
-        soft.display(),
-        rigid.display()
-    ))
+    let mut text = format!("fidelity: {}\n", fidelity.name());
+    for (key, value) in params {
+        writeln!(text, "{key}: {value}").map_err(|e| e.to_string())?;
+    }
+    for (name, path) in files {
+        writeln!(text, "{name}_fnv1a64: {}", digest(path)?).map_err(|e| e.to_string())?;
+    }
+    for (name, path) in files {
+        writeln!(text, "{name}_file: {}", path.display()).map_err(|e| e.to_string())?;
+    }
+    Ok(text)
 }
 
 /// The lines of a `study_inputs` text that must agree for `--resume` (not the paths: the same
@@ -907,6 +920,31 @@ fn inputs_key(inputs: &str) -> Vec<&str> {
         .lines()
         .filter(|l| !l.split(':').next().unwrap_or("").ends_with("_file"))
         .collect()
+}
+
+/// Before `--resume` keeps rows of `csv_path`: refuses if `inputs_path` (the `inputs.txt` of
+/// the earlier run) differs from this run's `inputs`, and warns if it is missing.
+pub(super) fn check_resume_inputs(
+    csv_path: &Path,
+    inputs_path: &Path,
+    inputs: &str,
+) -> Result<(), String> {
+    match std::fs::read_to_string(inputs_path) {
+        Ok(before) if inputs_key(&before) != inputs_key(inputs) => Err(format!(
+            "--resume: {} was made from other inputs:\n{before}this run has:\n{inputs}\
+             (a scene file edited since, even in a comment, counts; run without --resume)",
+            csv_path.display()
+        )),
+        Ok(_) => Ok(()),
+        Err(_) => {
+            say(&format!(
+                "warning: {} is missing, so it cannot be checked that the kept rows come from \
+                 these scenes and this fidelity",
+                inputs_path.display()
+            ));
+            Ok(())
+        }
+    }
 }
 
 /// `jamgrip repeatability`: `seeds` packings each for soft and rigid (Fig. 3). Seeds run
@@ -933,22 +971,7 @@ pub fn repeatability(
     let inputs = study_inputs(fidelity, soft, rigid)?;
     let inputs_path = out.join("inputs.txt");
     let kept = if resume && csv_path.exists() {
-        match std::fs::read_to_string(&inputs_path) {
-            Ok(before) if inputs_key(&before) != inputs_key(&inputs) => {
-                return Err(format!(
-                    "--resume: {} was made from other inputs:\n{before}this run has:\n{inputs}\
-                     (a scene file edited since, even in a comment, counts; run without --resume)",
-                    csv_path.display()
-                )
-                .into())
-            }
-            Ok(_) => {}
-            Err(_) => say(&format!(
-                "warning: {} is missing, so it cannot be checked that the kept rows come from \
-                 these scenes and this fidelity",
-                inputs_path.display()
-            )),
-        }
+        check_resume_inputs(&csv_path, &inputs_path, &inputs)?;
         finished_seeds(&csv_path, seeds)?
     } else {
         Vec::new()
@@ -1029,7 +1052,7 @@ pub fn repeatability(
 
 /// The top of a holding-force chart (N): the largest DEM force (at least 0.1 N), or Eq. 8's
 /// `continuum` if that is within 3 x it (else the chart only names Eq. 8), plus a quarter.
-fn chart_top(continuum: f64, dem: impl Iterator<Item = f64>) -> f64 {
+pub(super) fn chart_top(continuum: f64, dem: impl Iterator<Item = f64>) -> f64 {
     let dem_top = dem.fold(0.0, f64::max).max(0.1);
     let top = if continuum <= 3.0 * dem_top {
         continuum.max(dem_top)
@@ -1074,15 +1097,15 @@ struct ChartRow {
 }
 
 /// A study's `data.csv` read back, its columns found by name.
-struct CsvTable {
+pub(super) struct CsvTable {
     path: PathBuf,
-    header: Vec<String>,
+    pub(super) header: Vec<String>,
     /// (line number, fields) of each non-empty data line.
-    rows: Vec<(usize, Vec<String>)>,
+    pub(super) rows: Vec<(usize, Vec<String>)>,
 }
 
 impl CsvTable {
-    fn read(csv: &Path) -> Result<Self, String> {
+    pub(super) fn read(csv: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(csv)
             .map_err(|e| format!("{}: cannot read it: {e}", csv.display()))?;
         let mut lines = text.lines();
@@ -1101,14 +1124,18 @@ impl CsvTable {
     }
 
     /// The index of column `name`.
-    fn col(&self, name: &str) -> Result<usize, String> {
+    pub(super) fn col(&self, name: &str) -> Result<usize, String> {
         self.header
             .iter()
             .position(|h| h == name)
             .ok_or_else(|| format!("{}: no `{name}` column", self.path.display()))
     }
 
-    fn field<'a>(&self, row: &'a (usize, Vec<String>), k: usize) -> Result<&'a str, String> {
+    pub(super) fn field<'a>(
+        &self,
+        row: &'a (usize, Vec<String>),
+        k: usize,
+    ) -> Result<&'a str, String> {
         row.1
             .get(k)
             .map(String::as_str)
@@ -1116,7 +1143,11 @@ impl CsvTable {
     }
 
     /// Field `k` of `row` parsed as `T`; an error names the file, the line and the column.
-    fn parse<T: std::str::FromStr>(&self, row: &(usize, Vec<String>), k: usize) -> Result<T, String>
+    pub(super) fn parse<T: std::str::FromStr>(
+        &self,
+        row: &(usize, Vec<String>),
+        k: usize,
+    ) -> Result<T, String>
     where
         T::Err: std::fmt::Display,
     {
@@ -1296,378 +1327,10 @@ fn draw_repeatability(png: &Path, rows: &[ChartRow], seeds: u64, fidelity: Fidel
     Ok(())
 }
 
-/// One row of the holding-force sweep: the granulate modulus (Pa), the result, the cycle's wall
-/// time (s).
-type SweepRow = (f64, GripResult, f64);
-
-/// The sweep CSV of `rows` (ascending E), with the fit's value at each E if there is a fit.
-fn sweep_csv(rows: &[SweepRow], fit: Option<(f64, f64)>) -> Result<String, std::fmt::Error> {
-    let mut csv = String::from(
-        "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n,fit_holding_force_n,\
-         lifting_force_before_pull_n,peak_immersion_force_n,released,failed,invalid_overlap,\
-         self_intersection,peak_overlap_ratio,wrap_at_evacuation_deg,wrap_at_pull_deg,\
-         continuum_cap_holding_force_n,steps,time_step_s,wall_time_s\n",
-    );
-    for (e, r, wall) in rows {
-        writeln!(
-            csv,
-            "{e:e},{:.6},{},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{:.5},{:.2},{:.2},{:.6},{},{:e},{wall:.2}",
-            r.holding_force,
-            u8::from(r.valid()),
-            r.continuum_holding_force,
-            fit.map_or(f64::NAN, |(a, b)| a / e + b),
-            r.lifting_force_before_pull,
-            r.peak_immersion_force(),
-            u8::from(r.released),
-            u8::from(r.failure.is_some()),
-            u8::from(r.invalid_overlap),
-            u8::from(r.self_intersection),
-            r.peak_overlap_ratio,
-            r.wrap_at(Phase::Evacuation).unwrap_or(f64::NAN),
-            r.wrap_at(Phase::Pull).unwrap_or(f64::NAN),
-            r.continuum_cap_holding_force,
-            r.steps,
-            r.time_step,
-        )?;
-    }
-    Ok(csv)
-}
-
-/// What the Fig. 10 chart needs of one modulus (from a result or read back from `data.csv`).
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct SweepPoint {
-    /// Pa.
-    youngs_modulus: f64,
-    /// N.
-    holding_force: f64,
-    valid: bool,
-    /// Eq. 8 over the hemisphere, N.
-    continuum: f64,
-}
-
-impl SweepPoint {
-    fn of(r: &SweepRow) -> Self {
-        SweepPoint {
-            youngs_modulus: r.0,
-            holding_force: r.1.holding_force,
-            valid: r.1.valid(),
-            continuum: r.1.continuum_holding_force,
-        }
-    }
-}
-
-/// Reads the chart points back from a sweep `data.csv`.
-fn read_sweep_points(csv: &Path) -> Result<Vec<SweepPoint>, Box<dyn std::error::Error>> {
-    let t = CsvTable::read(csv)?;
-    let (e, h, v, c) = (
-        t.col("youngs_modulus_pa")?,
-        t.col("holding_force_n")?,
-        t.col("valid")?,
-        t.col("continuum_holding_force_n")?,
-    );
-    let mut points = Vec::new();
-    for row in &t.rows {
-        points.push(SweepPoint {
-            youngs_modulus: t.parse(row, e)?,
-            holding_force: t.parse(row, h)?,
-            valid: t.parse::<u8>(row, v)? == 1,
-            continuum: t.parse(row, c)?,
-        });
-    }
-    Ok(points)
-}
-
-/// The hyperbolic fit F = a / E + b over the valid points (None for fewer than two).
-fn sweep_fit(points: &[SweepPoint]) -> Option<(f64, f64)> {
-    let valid: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|p| p.valid)
-        .map(|p| (p.youngs_modulus, p.holding_force))
-        .collect();
-    super::studies::fit_hyperbola(&valid)
-}
-
-/// `jamgrip holding-force-sweep --plot-only`: redraws `out/plot.png` from `out/data.csv`.
-pub fn redraw_sweep(out: &Path, fidelity: Fidelity) -> Res {
-    super::studies::register_font()?;
-    let points = read_sweep_points(&out.join("data.csv"))?;
-    let png = out.join("plot.png");
-    draw_sweep(&png, &points, sweep_fit(&points), points.len(), fidelity)?;
-    println!("plot: {}", png.display());
-    Ok(())
-}
-
-/// The modulus of sweep task `k` of `points` (Pa): log spaced over [1e6, 1e10], the stiffest
-/// (the longest cycle) first.
-fn sweep_modulus(k: usize, points: usize) -> f64 {
-    10f64.powf(6.0 + 4.0 * (points - 1 - k) as f64 / (points - 1) as f64)
-}
-
-/// `jamgrip holding-force-sweep`: holding force against the granulate modulus (Fig. 10), all
-/// moduli from one packing, `runner.jobs` moduli at a time. The stiffest modulus runs first:
-/// the step scales as 1/sqrt(E), so it is the longest cycle, and starting the longest first
-/// keeps the jobs busy to the end. `data.csv` and `plot.png` (ascending E) are rewritten as
-/// each modulus finishes, so a stopped sweep keeps its finished points.
-pub fn holding_force_sweep(
-    scene: &Path,
-    fidelity: Fidelity,
-    points: usize,
-    runner: &Runner,
-    out: &Path,
-) -> Res {
-    if points < 9 {
-        return Err(format!("--points must be at least 9 (got {points})").into());
-    }
-    super::studies::create_dir(out)?;
-    super::studies::register_font()?;
-    let base = GripperSpec::load(scene)?.at_fidelity(fidelity);
-    let started = Instant::now();
-    let packing = runner.pack(&base)?;
-    println!(
-        "packing: {} spheres, {:.1} s",
-        packing.positions.len(),
-        started.elapsed().as_secs_f64()
-    );
-    let csv_path = out.join("data.csv");
-    let png = out.join("plot.png");
-    let sorted = |rows: &mut Vec<SweepRow>| rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut rows = runner.run_all(
-        points,
-        |k| {
-            let e = sweep_modulus(k, points);
-            let mut spec = base.clone();
-            spec.grain.youngs_modulus = e;
-            spec.validate().map_err(|err| err.to_string())?;
-            let bar = time_bar(1.0);
-            let t0 = Instant::now();
-            let mut r = spec
-                .run(&packing, runner.threads, &mut |t, phase| {
-                    bar.set_position((t * 1e6) as u64);
-                    bar.set_message(format!("E {e:.2e} {}", phase.name()));
-                })
-                .map_err(|err| format!("E {e:.3e} Pa: {err}"))?;
-            bar.finish_and_clear();
-            r.fidelity = fidelity;
-            let wall = t0.elapsed().as_secs_f64();
-            say(&format!(
-                "E {e:.3e} Pa: holding {:.4} N, lifting before pull {:.4} N, valid {}, peak overlap {:.4}, {} steps, {wall:.1} s{}",
-                r.holding_force,
-                r.lifting_force_before_pull,
-                r.valid(),
-                r.peak_overlap_ratio,
-                r.steps,
-                r.failure.as_ref().map_or(String::new(), |f| format!(", failed: {f}"))
-            ));
-            Ok((e, r, wall))
-        },
-        |so_far| {
-            let mut rows: Vec<SweepRow> = so_far.iter().flatten().cloned().collect();
-            sorted(&mut rows);
-            let chart: Vec<SweepPoint> = rows.iter().map(SweepPoint::of).collect();
-            let fit = sweep_fit(&chart);
-            if let Err(e) = sweep_csv(&rows, fit)
-                .map_err(|e| e.to_string())
-                .and_then(|csv| std::fs::write(&csv_path, csv).map_err(|e| e.to_string()))
-            {
-                say(&format!("warning: cannot write {}: {e}", csv_path.display()));
-            }
-            if let Err(e) = draw_sweep(&png, &chart, fit, points, fidelity) {
-                say(&format!("warning: cannot draw the chart: {e}"));
-            }
-        },
-    )?;
-    sorted(&mut rows);
-    let chart: Vec<SweepPoint> = rows.iter().map(SweepPoint::of).collect();
-    let fit = sweep_fit(&chart);
-    std::fs::write(&csv_path, sweep_csv(&rows, fit)?)?;
-    if let Some((a, b)) = fit {
-        println!("fit: F = {a:.6e} / E + {b:.6}");
-    }
-    let near = |target: f64| {
-        rows.iter()
-            .min_by(|x, y| {
-                (x.0 / target)
-                    .ln()
-                    .abs()
-                    .total_cmp(&(y.0 / target).ln().abs())
-            })
-            .map(|r| (r.0, r.1.holding_force))
-    };
-    if let (Some((e_lo, f_lo)), Some((e_hi, f_hi))) = (near(1e7), near(1e8)) {
-        if f_lo > 0.0 && f_hi > 0.0 {
-            let slope = (f_hi / f_lo).ln() / (e_hi / e_lo).ln();
-            println!("loglog_slope_1e7_1e8: {slope:.4}");
-        } else {
-            println!(
-                "loglog_slope_1e7_1e8: undefined (holding force {f_lo:.4} N at E = {e_lo:.3e} Pa, \
-                 {f_hi:.4} N at {e_hi:.3e} Pa)"
-            );
-        }
-    }
-    let plateau: Vec<f64> = rows
-        .iter()
-        .filter(|r| r.0 > 1.01e8)
-        .map(|r| r.1.holding_force)
-        .collect();
-    if !plateau.is_empty() {
-        println!(
-            "plateau_mean_above_1e8_n: {:.5}",
-            plateau.iter().sum::<f64>() / plateau.len() as f64
-        );
-    }
-    println!("sweep_wall_time_s: {:.1}", started.elapsed().as_secs_f64());
-    draw_sweep(&png, &chart, fit, points, fidelity)?;
-    println!("csv: {}", csv_path.display());
-    println!("plot: {}", png.display());
-    Ok(())
-}
-
-/// The Fig. 10 chart of the sweep points so far: holding force against E at the DEM's scale,
-/// the fit over the range of E it was fitted to, Eq. 8 drawn when within 3 x the largest DEM
-/// force and only named otherwise.
-fn draw_sweep(
-    png: &Path,
-    rows: &[SweepPoint],
-    fit: Option<(f64, f64)>,
-    points: usize,
-    fidelity: Fidelity,
-) -> Res {
-    let root = BitMapBackend::new(png, (900, 620)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let cont = rows.first().map_or(0.0, |r| r.continuum);
-    let top = chart_top(cont, rows.iter().map(|r| r.holding_force));
-    let done = if rows.len() == points {
-        String::new()
-    } else {
-        format!(" ({} of {points} moduli)", rows.len())
-    };
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!(
-                "Holding force vs particle stiffness (paper Fig. 10), {}{done}",
-                fidelity.name()
-            ),
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d((5e5f64..2e10f64).log_scale(), 0.0..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("particle Young's modulus E [Pa]")
-        .y_desc("holding force [N]")
-        .label_style(("sans-serif", 14))
-        .x_label_formatter(&|e| format!("{e:.0e}"))
-        .draw()?;
-    let green = RGBColor(44, 160, 44);
-    let eq8 = if cont < top {
-        format!("continuum Eq. 8: {cont:.2} N (independent of E)")
-    } else {
-        format!("continuum Eq. 8: {cont:.2} N (independent of E; above the scale)")
-    };
-    chart
-        .draw_series(LineSeries::new(
-            [(5e5, cont), (2e10, cont)]
-                .into_iter()
-                .filter(|_| cont < top),
-            green.stroke_width(2),
-        ))?
-        .label(eq8)
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], green));
-    if let Some((a, b)) = fit {
-        // Over the valid moduli only: below them the fit says nothing.
-        let valid_e = rows.iter().filter(|r| r.valid).map(|r| r.youngs_modulus);
-        let (lo, hi) = valid_e.fold((f64::INFINITY, 0.0f64), |(lo, hi), e| {
-            (lo.min(e), hi.max(e))
-        });
-        chart
-            .draw_series(LineSeries::new(
-                super::studies::hyperbola_curve(a, b, lo.log10(), hi.log10(), top),
-                RGBColor(120, 120, 120).stroke_width(2),
-            ))?
-            .label(format!(
-                "fit F = {a:.3e} / E + {b:.3} (valid runs, {lo:.0e}-{hi:.0e} Pa)"
-            ))
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(120, 120, 120)));
-    }
-    chart
-        .draw_series(
-            rows.iter()
-                .filter(|r| r.valid)
-                .map(|r| Circle::new((r.youngs_modulus, r.holding_force), 6, BLUE.filled())),
-        )?
-        .label("valid runs")
-        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
-    chart
-        .draw_series(
-            rows.iter()
-                .filter(|r| !r.valid)
-                .map(|r| Cross::new((r.youngs_modulus, r.holding_force), 7, RED.stroke_width(2))),
-        )?
-        .label("flagged: overlap beyond the valid range, failure or not released")
-        .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
-    super::studies::draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
-    root.present()?;
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::time::Duration;
-
-    #[test]
-    fn the_sweep_runs_the_stiffest_modulus_first_and_charts_at_the_dem_scale() {
-        let e: Vec<f64> = (0..9).map(|k| sweep_modulus(k, 9)).collect();
-        println!("sweep moduli in task order: {e:?}");
-        assert!((e[0] / 1e10 - 1.0).abs() < 1e-12 && (e[8] / 1e6 - 1.0).abs() < 1e-12);
-        for w in e.windows(2) {
-            assert!((w[0] / w[1] / 10f64.sqrt() - 1.0).abs() < 1e-12, "{w:?}");
-        }
-        // Eq. 8 far above the DEM forces: the chart keeps the DEM's scale.
-        assert!((chart_top(13.95, [0.2, 0.6].into_iter()) - 0.75).abs() < 1e-12);
-        // Within 3 x: Eq. 8 sets the scale; all zero: at least 0.1 N.
-        assert!((chart_top(1.5, [0.2, 0.6].into_iter()) - 1.875).abs() < 1e-12);
-        assert!((chart_top(13.95, [0.0].into_iter()) - 0.125).abs() < 1e-12);
-    }
-
-    #[test]
-    fn sweep_points_read_back_by_column_name() {
-        let dir = std::env::temp_dir().join(format!("jamgrip-sweep-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let csv = dir.join("data.csv");
-        std::fs::write(
-            &csv,
-            "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n,steps\n\
-             1e7,0.000000,0,13.947001,103398\n1e8,0.121472,1,13.947001,231217\n\n",
-        )
-        .unwrap();
-        let points = read_sweep_points(&csv).unwrap();
-        println!("{points:?}");
-        assert_eq!(points.len(), 2);
-        assert_eq!(
-            points[1],
-            SweepPoint {
-                youngs_modulus: 1e8,
-                holding_force: 0.121472,
-                valid: true,
-                continuum: 13.947001
-            }
-        );
-        assert!(!points[0].valid);
-        std::fs::write(&csv, "youngs_modulus_pa,holding_force_n\n1e7,0\n").unwrap();
-        let e = read_sweep_points(&csv).unwrap_err().to_string();
-        assert!(e.contains("`valid`"), "{e}");
-        std::fs::write(
-            &csv,
-            "youngs_modulus_pa,holding_force_n,valid,continuum_holding_force_n\n1e7,x,0,13.9\n",
-        )
-        .unwrap();
-        let e = read_sweep_points(&csv).unwrap_err().to_string();
-        assert!(e.contains("line 2") && e.contains("holding_force_n"), "{e}");
-        std::fs::remove_dir_all(&dir).ok();
-    }
 
     #[test]
     fn chart_rows_read_back_by_column_name_with_or_without_the_cap_column() {

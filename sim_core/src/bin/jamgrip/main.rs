@@ -270,6 +270,10 @@ enum Command {
         /// Points of the sweep (at least 9).
         #[arg(long, default_value_t = 9)]
         points: usize,
+        /// Packings per modulus: seeds S to S + N - 1, S the scene's seed; with more than one,
+        /// the chart and means.csv give each modulus's mean and standard deviation.
+        #[arg(long, default_value_t = 1)]
+        seeds: u64,
         #[arg(long, default_value_t = 2)]
         threads: usize,
         #[arg(long, default_value = "results/holding-force-sweep")]
@@ -277,6 +281,10 @@ enum Command {
         /// Only redraw --out/plot.png from --out/data.csv (no runs).
         #[arg(long)]
         plot_only: bool,
+        /// Keep the (modulus, seed) cycles --out/data.csv already has and run only the others;
+        /// refused if --out/inputs.txt names another scene file, fidelity or point count.
+        #[arg(long)]
+        resume: bool,
         /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
         /// better than 1 job of 2 threads).
         #[arg(long, default_value_t = 1)]
@@ -330,6 +338,7 @@ mod packing_file;
 mod speed_accuracy;
 mod stability_map;
 mod studies;
+mod sweep_study;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -430,17 +439,19 @@ fn main() -> ExitCode {
             scene,
             fidelity,
             points,
+            seeds,
             threads,
             out,
             jobs,
             packing_dir,
             plot_only,
+            resume,
         } => gripper_level(&scene, fidelity).and_then(|f| {
             if plot_only {
-                return grip_studies::redraw_sweep(&out, f);
+                return sweep_study::redraw_sweep(&out, f);
             }
             let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
-            grip_studies::holding_force_sweep(&scene, f, points, &runner, &out)
+            sweep_study::holding_force_sweep(&scene, f, points, seeds, resume, &runner, &out)
         }),
         Command::CounterpressureMap { out, resolution } => {
             studies::counterpressure_map(&out, resolution)
