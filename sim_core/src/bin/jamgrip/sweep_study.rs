@@ -872,4 +872,81 @@ mod tests {
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    /// The lines of a sweep table without the wall-time and fit columns (the wall time differs
+    /// between two runs of the same cycles, the fit between tables of other cycles), of seed
+    /// `seed` only if given.
+    fn cycle_fields(table: &str, seed: Option<u64>) -> Vec<String> {
+        let col = |name: &str| SWEEP_HEADER.split(',').position(|c| c == name).unwrap();
+        let (wall, fit) = (col("wall_time_s"), col("fit_holding_force_n"));
+        table
+            .lines()
+            .skip(1)
+            .filter(|l| seed.is_none_or(|s| l.ends_with(&format!(",{s}"))))
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                let kept: Vec<&str> = f
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| *k != wall && *k != fit)
+                    .map(|(_, x)| *x)
+                    .collect();
+                kept.join(",")
+            })
+            .collect()
+    }
+
+    /// Real cycles at the coarse level (the shipped sweep scene, about a second each): a sweep
+    /// over two packings runs each packing's cycles as a one-packing sweep of a scene with that
+    /// seed does (so sweeps of single seeds can be joined into one table), and a resumed sweep
+    /// runs only the missing cycles and ends with the table of an unbroken one.
+    #[test]
+    fn a_two_packing_sweep_equals_its_single_packing_sweeps_and_resumes_to_the_same_table() {
+        let dir = std::env::temp_dir().join(format!("jamgrip-sweep-seeds-{}", std::process::id()));
+        let (both, second, resumed) = (dir.join("both"), dir.join("second"), dir.join("resumed"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let scene = root.join("params/gripper_sweep.yaml");
+        let text = std::fs::read_to_string(&scene).unwrap();
+        assert_eq!(text.matches("      seed: 1\n").count(), 1);
+        let seed2 = dir.join("seed2.yaml");
+        std::fs::write(&seed2, text.replace("      seed: 1\n", "      seed: 2\n")).unwrap();
+        let runner = Runner::new(1, 2, None).unwrap();
+        let t0 = Instant::now();
+        holding_force_sweep(&scene, Fidelity::Coarse, 9, 2, false, &runner, &both).unwrap();
+        holding_force_sweep(&seed2, Fidelity::Coarse, 9, 1, false, &runner, &second).unwrap();
+        let table = std::fs::read_to_string(both.join("data.csv")).unwrap();
+        println!("{table}");
+        assert_eq!(table.lines().count(), 19);
+        let alone = std::fs::read_to_string(second.join("data.csv")).unwrap();
+        assert_eq!(cycle_fields(&table, Some(2)), cycle_fields(&alone, None));
+        assert_eq!(cycle_fields(&table, Some(1)).len(), 9);
+        // Drop three cycles (lines 1, 6 and 8: both seeds) and resume: those three run.
+        std::fs::create_dir_all(&resumed).unwrap();
+        let kept: Vec<&str> = table
+            .lines()
+            .enumerate()
+            .filter(|(k, _)| ![1, 6, 8].contains(k))
+            .map(|(_, l)| l)
+            .collect();
+        std::fs::write(resumed.join("data.csv"), kept.join("\n") + "\n").unwrap();
+        std::fs::copy(both.join("inputs.txt"), resumed.join("inputs.txt")).unwrap();
+        holding_force_sweep(&scene, Fidelity::Coarse, 9, 2, true, &runner, &resumed).unwrap();
+        let again = std::fs::read_to_string(resumed.join("data.csv")).unwrap();
+        assert_eq!(cycle_fields(&again, None), cycle_fields(&table, None));
+        // The kept cycles' lines are verbatim, wall time included (the fit is the same: the
+        // same cycles).
+        for line in &kept[1..] {
+            assert!(again.lines().any(|l| l == *line), "{line} not kept");
+        }
+        assert_eq!(
+            std::fs::read_to_string(resumed.join("means.csv")).unwrap(),
+            std::fs::read_to_string(both.join("means.csv")).unwrap()
+        );
+        println!(
+            "wall time of the three sweeps: {:.1} s",
+            t0.elapsed().as_secs_f64()
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
