@@ -295,13 +295,14 @@ fn means_csv(means: &[ModulusMean], fit: Option<(f64, f64)>) -> String {
 /// The paper's two readings of Fig. 10, off the per-modulus means.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct SweepReading {
-    /// d ln F / d ln E between the means nearest 1e7 and 1e8 Pa (None if either is 0): the
-    /// moduli and the means, Pa and N.
+    /// d ln F / d ln E between the means nearest 1e7 and 1e8 Pa; if either mean is 0, the
+    /// error holds the two (modulus, mean) pairs, Pa and N.
     slope: Result<f64, [(f64, f64); 2]>,
     /// Mean of the means above 1e8 Pa, N (None if there are none).
     plateau: Option<f64>,
 }
 
+/// The readings of `means` (None when there are none).
 fn sweep_reading(means: &[ModulusMean]) -> Option<SweepReading> {
     let near = |target: f64| {
         means
