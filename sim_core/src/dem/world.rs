@@ -1232,16 +1232,20 @@ fn integrate_range(
         x[i] = xn;
         v[i] = vn;
         w[i] = wn;
-        max_v2 = max_v2.max(vn.norm_squared());
-        bad |= !(finite3(&xn) & finite3(&vn) & finite3(&wn));
+        // NOTE: a plain comparison, not `f64::max`, whose NaN handling the loop paid for on
+        // every sphere; the result is the same (a NaN |v|^2 is skipped either way, and the bad
+        // flag below reports it).
+        let v2 = vn.norm_squared();
+        if v2 > max_v2 {
+            max_v2 = v2;
+        }
+        // x * 0 is 0 for a finite x and NaN for an infinite or NaN one, so the sum of the nine
+        // products is NaN exactly when some component is not finite: one test instead of nine.
+        // (The products come first: a sum of finite components could overflow.)
+        let zero = xn * 0.0 + vn * 0.0 + wn * 0.0;
+        bad |= (zero.x + zero.y + zero.z).is_nan();
     }
     (max_v2, bad)
-}
-
-/// All three components finite (no short circuit, so the loop has no branch).
-#[inline(always)]
-fn finite3(v: &Vec3) -> bool {
-    v.x.is_finite() & v.y.is_finite() & v.z.is_finite()
 }
 
 /// Contacts of rows `rows`: every listed pair `(i, j > i)` and every wall against `i`.
