@@ -877,8 +877,8 @@ fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
     Ok(kept)
 }
 
-/// What a soft-and-rigid study's rows depend on besides the code: [`inputs_of`] the fidelity
-/// and the two scene files.
+/// What a soft-and-rigid study's rows depend on besides the code ([`inputs_of`]): the
+/// fidelity and the two scene files.
 fn study_inputs(fidelity: Fidelity, soft: &Path, rigid: &Path) -> Result<String, String> {
     inputs_of(fidelity, &[], &[("soft", soft), ("rigid", rigid)])
 }
