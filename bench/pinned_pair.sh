@@ -3,7 +3,7 @@
 # core, then with the cores swapped. On a host whose speed drifts from minute to minute, both
 # see the same host state, so the ratio of a pair is steadier than that of alternating runs.
 #
-# usage: bench/pinned_pair.sh BINARY_A BINARY_B [ROUNDS] [SCENE]
+# usage (from the repository root): bench/pinned_pair.sh BINARY_A BINARY_B [ROUNDS] [SCENE]
 # prints one line per pair: "<A> cpu<c> <particle-steps/s> | <B> cpu<c> <particle-steps/s>"
 set -euo pipefail
 a=${1:?binary A}
