@@ -231,3 +231,41 @@ fn the_contact_skin_changes_the_work_not_the_state() {
         assert_eq!(differing, 0);
     }
 }
+
+/// The hot loops run with the best instruction set the CPU has (AVX-512 or AVX2) or with the
+/// x86-64 baseline: the state is the same bit for bit (no fused multiply-add, IEEE rounding in
+/// every register width), on one thread and on two.
+#[test]
+fn the_instruction_set_changes_the_speed_not_the_state() {
+    use sim_core::dem::{Isa, VectorInstructions};
+    let with_isa = |threads, choice| {
+        let w = pour(42, threads);
+        let mut s = w.settings().clone();
+        s.vector_instructions = choice;
+        let p = w.particles().clone();
+        let mut w =
+            DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("pour");
+        w.run(3000).expect("run");
+        w
+    };
+    for threads in [1, 2] {
+        let best = with_isa(threads, VectorInstructions::Auto);
+        let baseline = with_isa(threads, VectorInstructions::Baseline);
+        let (a, b) = (state_bits(&best), state_bits(&baseline));
+        let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        println!(
+            "threads {threads}: {} against {}: {differing} of {} state words differ, {} contacts",
+            best.isa(),
+            baseline.isa(),
+            a.len(),
+            best.diagnostics().contacts
+        );
+        assert_eq!(baseline.isa(), Isa::Baseline);
+        assert_eq!(best.isa(), Isa::detect());
+        assert!(
+            best.diagnostics().contacts > 500,
+            "the pour must be in contact"
+        );
+        assert_eq!(differing, 0);
+    }
+}

@@ -6,6 +6,7 @@
 //! equation for the rotation, `I_i d omega_i / dt = sum_j r_i n_ij x F_ij^t`.
 
 pub mod hertz_mindlin;
+pub mod isa;
 pub mod kinematic;
 pub mod material;
 pub mod neighbors;
@@ -18,6 +19,7 @@ mod world;
 /// 3-vector of f64 used throughout the core (m, m/s, N, ...).
 pub type Vec3 = nalgebra::Vector3<f64>;
 
+pub use isa::{Isa, VectorInstructions};
 pub use kinematic::{KinematicSphere, SphereLoad, LOAD_BANDS};
 pub use material::{
     ContactTable, ContactVariant, Material, MaterialId, MaterialSpec, PairConstants, PairOverride,

@@ -7,6 +7,7 @@ use std::ops::Range;
 use boundaries::{Boundaries, SphereView};
 
 use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry};
+use super::isa::{isa_dispatch, Isa, VectorInstructions};
 use super::kinematic::{KinematicSphere, SphereLoad};
 use super::material::{ContactTable, MaterialId};
 use super::neighbors::NeighborList;
@@ -67,6 +68,9 @@ pub struct DemSettings {
     /// Keeps the force loop cache-friendly in large packings; sphere `i` of
     /// [`DemWorld::particles`] is then the one with original index `particles().id[i]`.
     pub spatial_sort_every: u64,
+    /// Instruction sets the force kernel and the integrator may use ([`super::isa`]). The state
+    /// does not depend on it, bit for bit; the speed does.
+    pub vector_instructions: VectorInstructions,
 }
 
 impl DemSettings {
@@ -95,6 +99,7 @@ impl Default for DemSettings {
             energy_growth_limit: None,
             energy_check_every: 100,
             spatial_sort_every: 0,
+            vector_instructions: VectorInstructions::Auto,
         }
     }
 }
@@ -179,6 +184,8 @@ pub struct DemWorld {
     synchronized: bool,
     /// The worker threads of the fork-joins (only the caller at one thread).
     team: Team,
+    /// The instruction set of the force kernel and the integrator.
+    isa: Isa,
     diagnostics: Diagnostics,
     failed: Option<SimError>,
     /// Total energy at build, J (the divergence detector's reference).
@@ -318,6 +325,7 @@ impl DemWorld {
             step: 0,
             time: 0.0,
             team,
+            isa: Isa::resolve(settings.vector_instructions),
             diagnostics: Diagnostics::default(),
             failed: None,
             initial_energy: 0.0,
@@ -452,7 +460,7 @@ impl DemWorld {
                 v: &mut p.velocity,
                 w: &mut p.angular_velocity,
             };
-            return integrate_range(state, f, t, inv_m, inv_i, g, kick, drift);
+            return integrate_range(self.isa, state, f, t, inv_m, inv_i, g, kick, drift);
         }
         // NOTE: the same chunks as the force kernel, dispatched the same way, so each worker
         // integrates the spheres whose rows it then evaluates and their data stays in its cache
@@ -469,9 +477,11 @@ impl DemWorld {
             };
             work.push((rows.clone(), state));
         }
+        let isa = self.isa;
         self.team
             .map(work, &|(r, state): (Range<usize>, SphereState)| {
                 integrate_range(
+                    isa,
                     state,
                     &f[r.clone()],
                     &t[r.clone()],
@@ -602,11 +612,11 @@ impl DemWorld {
         }
         let stats = if work.len() == 1 {
             let (rows, state) = work.pop().expect("one chunk");
-            contact_kernel(&input, rows, state)
+            contact_kernel(self.isa, &input, rows, state)
         } else {
-            let stats = self
-                .team
-                .map(work, &|(rows, state)| contact_kernel(&input, rows, state));
+            let stats = self.team.map(work, &|(rows, state)| {
+                contact_kernel(self.isa, &input, rows, state)
+            });
             // Forces on spheres of later chunks, in chunk order: deterministic sums.
             for overflow in &self.overflow {
                 for &(j, f, t) in overflow {
@@ -951,6 +961,12 @@ impl DemWorld {
         &self.settings
     }
 
+    /// The instruction set the force kernel and the integrator run with
+    /// ([`DemSettings::vector_instructions`] on this CPU).
+    pub fn isa(&self) -> Isa {
+        self.isa
+    }
+
     /// The contact table.
     pub fn contact_table(&self) -> &ContactTable {
         &self.table
@@ -1203,10 +1219,18 @@ struct SphereState<'a> {
     w: &'a mut [Vec3],
 }
 
-/// `v += (F/m + g) kick`, `w += T/I kick`, `x += v drift` over one range of spheres. Returns the
-/// largest |v|^2 and whether a written component is not finite.
+isa_dispatch! {
+    /// `v += (F/m + g) kick`, `w += T/I kick`, `x += v drift` over one range of spheres, compiled
+    /// for `isa`. Returns the largest |v|^2 and whether a written component is not finite.
+    fn integrate_range = integrate_range_body(
+        s: SphereState, f: &[Vec3], t: &[Vec3], inv_m: &[f64], inv_i: &[f64], g: Vec3,
+        kick: f64, drift: f64
+    ) -> (f64, bool)
+}
+
 #[allow(clippy::too_many_arguments)]
-fn integrate_range(
+#[inline(always)]
+fn integrate_range_body(
     s: SphereState,
     f: &[Vec3],
     t: &[Vec3],
@@ -1248,10 +1272,17 @@ fn integrate_range(
     (max_v2, bad)
 }
 
-/// Contacts of rows `rows`: every listed pair `(i, j > i)` and every wall against `i`.
-/// `state` holds these rows' histories, flags and force slots, which are overwritten; forces on
-/// spheres beyond the rows go to the chunk's overflow list.
-fn contact_kernel(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> KernelStats {
+isa_dispatch! {
+    /// Contacts of rows `rows`: every listed pair `(i, j > i)` and every wall against `i`,
+    /// compiled for `isa`. `state` holds these rows' histories, flags and force slots, which are
+    /// overwritten; forces on spheres beyond the rows go to the chunk's overflow list.
+    fn contact_kernel = contact_kernel_body(
+        inp: &KernelInput, rows: Range<usize>, state: ChunkState
+    ) -> KernelStats
+}
+
+#[inline(always)]
+fn contact_kernel_body(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> KernelStats {
     let mut stats = KernelStats::default();
     let pair_base = inp.start[rows.start] as usize;
     let n_walls = inp.walls.len();

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dem::{
     ContactTable, ContactVariant, DemSettings, DemWorld, MaterialId, MaterialSpec, OverlapPolicy,
-    PairOverride, Particles, PlaneWall, Vec3,
+    PairOverride, Particles, PlaneWall, Vec3, VectorInstructions,
 };
 use crate::error::{check_finite3, check_positive, ConfigError};
 
@@ -250,6 +250,7 @@ impl BoxSceneSpec {
             energy_growth_limit: None,
             energy_check_every: 100,
             spatial_sort_every: self.spatial_sort_every,
+            vector_instructions: VectorInstructions::Auto,
         };
         Ok(BoxScene {
             particles,

@@ -6,9 +6,10 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use sim_core::dem::VectorInstructions;
 use sim_core::scene::BoxScene;
 
 /// Counts live heap bytes so `bench` can report the memory a world really holds.
@@ -63,6 +64,32 @@ enum Command {
         /// Warm-up steps before timing (default: the scene's `warmup_steps`).
         #[arg(long)]
         warmup_steps: Option<u64>,
+        /// Instruction sets of the force kernel and the integrator: `auto` (the best this CPU
+        /// has: AVX-512, AVX2 or the baseline) or `baseline` (SSE2). The end state is the same
+        /// bit for bit; the speed is not.
+        #[arg(long, value_enum, default_value_t = VectorChoice::Auto)]
+        vector_instructions: VectorChoice,
+    },
+    /// Run a box scene twice in one process, interleaved in blocks of steps: once with the best
+    /// instruction set of this CPU and once with the x86-64 baseline. Prints both throughputs,
+    /// their ratio and whether the end states are bit-identical, one `key: value` per line.
+    /// (Both runs see the same host state, so the ratio holds on a host whose speed drifts.)
+    BenchIsa {
+        /// Scene parameter file (a `box_scene` block).
+        #[arg(long, default_value = "params/bench_box.yaml")]
+        scene: PathBuf,
+        /// Worker threads of each run.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// Timed steps of each run (default: the scene's `steps`).
+        #[arg(long)]
+        steps: Option<u64>,
+        /// Warm-up steps before timing (default: the scene's `warmup_steps`).
+        #[arg(long)]
+        warmup_steps: Option<u64>,
+        /// Steps per block: the runs take turns after each block.
+        #[arg(long, default_value_t = 500)]
+        block: u64,
     },
     /// The continuum model: counterpressure and holding force of the evacuated hollow sphere
     /// (paper Eqs. 1, 3 and 8), one `key: value` per line.
@@ -348,7 +375,21 @@ fn main() -> ExitCode {
             threads,
             steps,
             warmup_steps,
-        } => bench(&scene, threads, steps, warmup_steps),
+            vector_instructions,
+        } => bench(
+            &scene,
+            threads,
+            steps,
+            warmup_steps,
+            vector_instructions.into(),
+        ),
+        Command::BenchIsa {
+            scene,
+            threads,
+            steps,
+            warmup_steps,
+            block,
+        } => bench_isa(&scene, threads, steps, warmup_steps, block).map(|r| r.print()),
         Command::MakeBox {
             particles,
             seed,
@@ -521,13 +562,115 @@ fn run_with_progress(
     Ok(())
 }
 
+/// `--vector-instructions` of `jamgrip bench`.
+#[derive(Clone, Copy, ValueEnum)]
+enum VectorChoice {
+    Auto,
+    Baseline,
+}
+
+impl From<VectorChoice> for VectorInstructions {
+    fn from(c: VectorChoice) -> Self {
+        match c {
+            VectorChoice::Auto => VectorInstructions::Auto,
+            VectorChoice::Baseline => VectorInstructions::Baseline,
+        }
+    }
+}
+
+/// What `jamgrip bench-isa` measured.
+#[derive(Debug)]
+struct IsaComparison {
+    best: sim_core::dem::Isa,
+    best_rate: f64,
+    baseline_rate: f64,
+    bit_identical: bool,
+    threads: usize,
+    steps: u64,
+}
+
+impl IsaComparison {
+    fn print(&self) {
+        println!("threads: {}", self.threads);
+        println!("steps: {}", self.steps);
+        println!("vector_instructions: {}", self.best);
+        println!("particle_steps_per_second: {:.0}", self.best_rate);
+        println!(
+            "baseline_particle_steps_per_second: {:.0}",
+            self.baseline_rate
+        );
+        println!("speedup: {:.4}", self.best_rate / self.baseline_rate);
+        println!("end_states_bit_identical: {}", self.bit_identical);
+    }
+}
+
+fn bench_isa(
+    path: &std::path::Path,
+    threads: usize,
+    steps: Option<u64>,
+    warmup: Option<u64>,
+    block: u64,
+) -> Result<IsaComparison, Box<dyn std::error::Error>> {
+    if block == 0 {
+        return Err("--block: must be at least 1".into());
+    }
+    let scene = BoxScene::load(path)?;
+    let steps = steps.unwrap_or(scene.steps);
+    let warmup = warmup.unwrap_or(scene.warmup_steps);
+    let build = |choice| {
+        let mut s = scene.clone();
+        s.settings.vector_instructions = choice;
+        s.build(threads)
+    };
+    let mut runs = [
+        build(VectorInstructions::Auto)?,
+        build(VectorInstructions::Baseline)?,
+    ];
+    let n = runs[0].particles().len() as f64;
+    let bar = progress(2 * (warmup + steps), "bench-isa");
+    let mut seconds = [0.0f64; 2];
+    for (total, timed) in [(warmup, false), (steps, true)] {
+        let mut done = 0;
+        while done < total {
+            let k = block.min(total - done);
+            for (world, s) in runs.iter_mut().zip(&mut seconds) {
+                let t0 = Instant::now();
+                world.run(k)?;
+                if timed {
+                    *s += t0.elapsed().as_secs_f64();
+                }
+                bar.inc(k);
+            }
+            done += k;
+        }
+    }
+    bar.finish_and_clear();
+    let state = |w: &sim_core::dem::DemWorld| {
+        let p = w.particles();
+        (0..p.len())
+            .flat_map(|i| [p.position[i], p.velocity[i], p.angular_velocity[i]])
+            .flat_map(|v| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+            .collect::<Vec<u64>>()
+    };
+    Ok(IsaComparison {
+        best: runs[0].isa(),
+        best_rate: n * steps as f64 / seconds[0],
+        baseline_rate: n * steps as f64 / seconds[1],
+        bit_identical: state(&runs[0]) == state(&runs[1]),
+        threads,
+        steps,
+    })
+}
+
 fn bench(
     path: &std::path::Path,
     threads: usize,
     steps: Option<u64>,
     warmup: Option<u64>,
+    vector_instructions: VectorInstructions,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let scene = BoxScene::load(path)?;
+    let mut scene = BoxScene::load(path)?;
+    scene.settings.vector_instructions = vector_instructions;
     let steps = steps.unwrap_or(scene.steps);
     let warmup = warmup.unwrap_or(scene.warmup_steps);
     let before = LIVE_BYTES.load(Ordering::Relaxed);
@@ -545,6 +688,7 @@ fn bench(
     let d = world.diagnostics();
     println!("particles: {n}");
     println!("threads: {threads}");
+    println!("vector_instructions: {}", world.isa());
     println!("time_step_s: {:e}", world.time_step());
     println!("critical_time_step_s: {:e}", world.limits().critical());
     println!("steps: {steps}");
@@ -624,4 +768,26 @@ fn continuum(
         None => println!("critical_wrap_angle_deg: none"),
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `bench-isa` on the bench box for a few blocks: both runs advance, and the best instruction
+    /// set ends in the baseline's state bit for bit.
+    #[test]
+    fn bench_isa_runs_both_sets_to_the_same_state() {
+        let scene =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../params/bench_box.yaml");
+        let r = bench_isa(&scene, 2, Some(300), Some(100), 150).expect("bench-isa");
+        println!("{r:?}");
+        assert_eq!(r.best, sim_core::dem::Isa::detect());
+        assert!(r.best_rate > 0.0 && r.baseline_rate > 0.0);
+        assert!(r.bit_identical);
+        assert!(
+            bench_isa(&scene, 1, Some(10), Some(0), 0).is_err(),
+            "--block 0 is refused"
+        );
+    }
 }
