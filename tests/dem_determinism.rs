@@ -65,6 +65,22 @@ fn pour(seed: u64, threads: usize) -> DemWorld {
     .expect("pour")
 }
 
+/// The pour of `seed` on `threads` threads with its settings changed by `edit`, run `steps`.
+fn pour_run_with(
+    seed: u64,
+    threads: usize,
+    steps: u64,
+    edit: impl FnOnce(&mut DemSettings),
+) -> DemWorld {
+    let w = pour(seed, threads);
+    let mut s = w.settings().clone();
+    edit(&mut s);
+    let p = w.particles().clone();
+    let mut w = DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("pour");
+    w.run(steps).expect("run");
+    w
+}
+
 fn state_bits(w: &DemWorld) -> Vec<u64> {
     let p = w.particles();
     let mut bits = Vec::new();
@@ -190,16 +206,8 @@ fn spatial_sorting_preserves_the_trajectory() {
 /// listed pairs, moves with the skin, and so does the overflow's summation order.)
 #[test]
 fn the_contact_skin_changes_the_work_not_the_state() {
-    let with_contact_skin = |contact_skin: Option<f64>| {
-        let w = pour(42, 1);
-        let mut s = w.settings().clone();
-        s.contact_skin = contact_skin;
-        let p = w.particles().clone();
-        let mut w =
-            DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("pour");
-        w.run(3000).expect("run");
-        w
-    };
+    let with_contact_skin =
+        |contact_skin: Option<f64>| pour_run_with(42, 1, 3000, |s| s.contact_skin = contact_skin);
     let skin = DemSettings::default().skin;
     let one_level = with_contact_skin(Some(skin));
     let reference = state_bits(&one_level);
@@ -238,16 +246,8 @@ fn the_contact_skin_changes_the_work_not_the_state() {
 #[test]
 fn the_instruction_set_changes_the_speed_not_the_state() {
     use sim_core::dem::{Isa, VectorInstructions};
-    let with_isa = |threads, choice| {
-        let w = pour(42, threads);
-        let mut s = w.settings().clone();
-        s.vector_instructions = choice;
-        let p = w.particles().clone();
-        let mut w =
-            DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("pour");
-        w.run(3000).expect("run");
-        w
-    };
+    let with_isa =
+        |threads, choice| pour_run_with(42, threads, 3000, |s| s.vector_instructions = choice);
     for threads in [1, 2] {
         let best = with_isa(threads, VectorInstructions::Auto);
         let baseline = with_isa(threads, VectorInstructions::Baseline);

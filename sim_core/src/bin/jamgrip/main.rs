@@ -6,7 +6,7 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use sim_core::dem::VectorInstructions;
@@ -48,22 +48,29 @@ struct Cli {
     command: Command,
 }
 
+/// The box-scene run of `bench` and `bench-isa`.
+#[derive(Args)]
+struct BoxRun {
+    /// Scene parameter file (a `box_scene` block).
+    #[arg(long, default_value = "params/bench_box.yaml")]
+    scene: PathBuf,
+    /// Worker threads for the force computation.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Timed steps (default: the scene's `steps`); the scene's warm-up steps run first.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Warm-up steps before timing (default: the scene's `warmup_steps`).
+    #[arg(long)]
+    warmup_steps: Option<u64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a box scene and print throughput and end-state figures, one `key: value` per line.
     Bench {
-        /// Scene parameter file (a `box_scene` block).
-        #[arg(long, default_value = "params/bench_box.yaml")]
-        scene: PathBuf,
-        /// Worker threads for the force computation.
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// Timed steps (default: the scene's `steps`); the scene's warm-up steps run first.
-        #[arg(long)]
-        steps: Option<u64>,
-        /// Warm-up steps before timing (default: the scene's `warmup_steps`).
-        #[arg(long)]
-        warmup_steps: Option<u64>,
+        #[command(flatten)]
+        run: BoxRun,
         /// Instruction sets of the force kernel and the integrator: `auto` (the best this CPU
         /// has: AVX-512, AVX2 or the baseline) or `baseline` (SSE2). The end state is the same
         /// bit for bit; the speed is not.
@@ -75,18 +82,8 @@ enum Command {
     /// their ratio and whether the end states are bit-identical, one `key: value` per line.
     /// (Both runs see the same host state, so the ratio holds on a host whose speed drifts.)
     BenchIsa {
-        /// Scene parameter file (a `box_scene` block).
-        #[arg(long, default_value = "params/bench_box.yaml")]
-        scene: PathBuf,
-        /// Worker threads of each run.
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// Timed steps of each run (default: the scene's `steps`).
-        #[arg(long)]
-        steps: Option<u64>,
-        /// Warm-up steps before timing (default: the scene's `warmup_steps`).
-        #[arg(long)]
-        warmup_steps: Option<u64>,
+        #[command(flatten)]
+        run: BoxRun,
         /// Steps per block: the runs take turns after each block.
         #[arg(long, default_value_t = 500)]
         block: u64,
@@ -371,25 +368,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bench {
-            scene,
-            threads,
-            steps,
-            warmup_steps,
+            run,
             vector_instructions,
-        } => bench(
-            &scene,
-            threads,
-            steps,
-            warmup_steps,
-            vector_instructions.into(),
-        ),
-        Command::BenchIsa {
-            scene,
-            threads,
-            steps,
-            warmup_steps,
-            block,
-        } => bench_isa(&scene, threads, steps, warmup_steps, block).map(|r| r.print()),
+        } => bench(&run, vector_instructions.into()),
+        Command::BenchIsa { run, block } => bench_isa(&run, block).map(|r| r.print()),
         Command::MakeBox {
             particles,
             seed,
@@ -604,19 +586,14 @@ impl IsaComparison {
     }
 }
 
-fn bench_isa(
-    path: &std::path::Path,
-    threads: usize,
-    steps: Option<u64>,
-    warmup: Option<u64>,
-    block: u64,
-) -> Result<IsaComparison, Box<dyn std::error::Error>> {
+fn bench_isa(run: &BoxRun, block: u64) -> Result<IsaComparison, Box<dyn std::error::Error>> {
     if block == 0 {
         return Err("--block: must be at least 1".into());
     }
-    let scene = BoxScene::load(path)?;
-    let steps = steps.unwrap_or(scene.steps);
-    let warmup = warmup.unwrap_or(scene.warmup_steps);
+    let scene = BoxScene::load(&run.scene)?;
+    let steps = run.steps.unwrap_or(scene.steps);
+    let warmup = run.warmup_steps.unwrap_or(scene.warmup_steps);
+    let threads = run.threads;
     let build = |choice| {
         let mut s = scene.clone();
         s.settings.vector_instructions = choice;
@@ -663,14 +640,12 @@ fn bench_isa(
 }
 
 fn bench(
-    path: &std::path::Path,
-    threads: usize,
-    steps: Option<u64>,
-    warmup: Option<u64>,
+    run: &BoxRun,
     vector_instructions: VectorInstructions,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let mut scene = BoxScene::load(path)?;
+    let mut scene = BoxScene::load(&run.scene)?;
     scene.settings.vector_instructions = vector_instructions;
+    let (threads, steps, warmup) = (run.threads, run.steps, run.warmup_steps);
     let steps = steps.unwrap_or(scene.steps);
     let warmup = warmup.unwrap_or(scene.warmup_steps);
     let before = LIVE_BYTES.load(Ordering::Relaxed);
@@ -780,13 +755,19 @@ mod tests {
     fn bench_isa_runs_both_sets_to_the_same_state() {
         let scene =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../params/bench_box.yaml");
-        let r = bench_isa(&scene, 2, Some(300), Some(100), 150).expect("bench-isa");
+        let run = |threads, steps, warmup_steps| BoxRun {
+            scene: scene.clone(),
+            threads,
+            steps: Some(steps),
+            warmup_steps: Some(warmup_steps),
+        };
+        let r = bench_isa(&run(2, 300, 100), 150).expect("bench-isa");
         println!("{r:?}");
         assert_eq!(r.best, sim_core::dem::Isa::detect());
         assert!(r.best_rate > 0.0 && r.baseline_rate > 0.0);
         assert!(r.bit_identical);
         assert!(
-            bench_isa(&scene, 1, Some(10), Some(0), 0).is_err(),
+            bench_isa(&run(1, 10, 0), 0).is_err(),
             "--block 0 is refused"
         );
     }
