@@ -2,7 +2,9 @@
 //! balance through the barycentric spreading) and containment under the full vacuum.
 
 use integration_tests::{material, table};
-use sim_core::dem::{DemSettings, DemWorld, KinematicSphere, Particles, Vec3};
+use sim_core::dem::{
+    DemSettings, DemWorld, Isa, KinematicSphere, Particles, Vec3, VectorInstructions,
+};
 use sim_core::membrane::{
     icosphere, lattice_spring_constant, EvacuatedSide, Membrane, MembraneSpec,
 };
@@ -391,13 +393,14 @@ fn a_bag_hanging_from_its_mount_passes_its_weight_to_the_mount() {
 /// The membrane coupling on several threads: a bag of spheres under vacuum with an object
 /// pressed into its bottom, built with 1, 2 and 3 threads. The first force evaluation (at
 /// construction) agrees to rounding (the threads sum the vertex forces in another order), and
-/// a run repeated on the same thread count is bit-identical.
+/// a run repeated on the same thread count is bit-identical, whichever instruction set the hot
+/// loops run with (the CPU's best or the baseline).
 #[test]
 fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
     let bag_r = 0.02;
     let r = 0.002;
     let packing = bag_fill(bag_r, r);
-    let build = |threads: usize| {
+    let build_with = |threads: usize, vector_instructions: VectorInstructions| {
         let m = Membrane::new(&spec(bag_r, 3, EvacuatedSide::Inside), 1, "bag").unwrap();
         let mut particles = Particles::default();
         // Spread out by 4 %, so the outer spheres press into the membrane from the start.
@@ -425,6 +428,7 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
             contacts,
             DemSettings {
                 threads,
+                vector_instructions,
                 ..no_gravity()
             },
         )
@@ -434,6 +438,7 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
         w.step().unwrap();
         w
     };
+    let build = |threads| build_with(threads, VectorInstructions::Auto);
     let one = build(1);
     let d = one.diagnostics();
     println!(
@@ -473,8 +478,8 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
         // 865 pairs + 960 of spring work are above `PARALLEL_MIN_WORK`).
         assert!(vertex > 0.0, "the contacts ran on one thread");
     }
-    let state = |threads: usize| {
-        let mut w = build(threads);
+    let state = |threads: usize, choice| {
+        let mut w = build_with(threads, choice);
         w.run(300).unwrap();
         let bits = |v: &[Vec3]| -> Vec<u64> {
             v.iter()
@@ -486,13 +491,27 @@ fn membrane_coupling_on_threads_agrees_with_one_thread_and_is_deterministic() {
         s.extend(bits(&[w.object_loads()[0].force]));
         s
     };
-    let a = state(2);
-    let b = state(2);
-    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
-    println!(
-        "2 threads, 300 steps twice: {differing} of {} state words differ",
-        a.len()
+    let a = state(2, VectorInstructions::Auto);
+    for (threads, choice) in [
+        (2, VectorInstructions::Auto),
+        (2, VectorInstructions::Baseline),
+    ] {
+        let b = state(threads, choice);
+        let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        println!(
+            "2 threads, 300 steps, {} against {:?}: {differing} of {} state words differ",
+            Isa::detect(),
+            choice,
+            a.len()
+        );
+        assert_eq!(differing, 0);
+    }
+    let (a, b) = (
+        state(1, VectorInstructions::Auto),
+        state(1, VectorInstructions::Baseline),
     );
+    let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+    println!("1 thread, 300 steps, best against baseline: {differing} state words differ");
     assert_eq!(differing, 0);
 }
 

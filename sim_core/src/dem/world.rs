@@ -656,6 +656,7 @@ impl DemWorld {
                 self.dt,
                 self.step + 1,
                 &self.team,
+                self.isa,
             );
             membrane_contacts = b.membrane_contacts;
             object_contacts = b.object_contacts;

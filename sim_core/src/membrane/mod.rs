@@ -505,6 +505,7 @@ impl Membrane {
 
     /// Spring, bending and pressure forces added to the vertex force accumulators (the paper's
     /// step 4, with the pressure load of step 2).
+    #[inline(always)]
     pub(crate) fn add_internal_forces(&mut self) {
         let mut force = std::mem::take(&mut self.force);
         self.add_elastic_forces(&mut force);
@@ -514,6 +515,7 @@ impl Membrane {
 
     /// Adds the spring (with dashpot) and bending forces of the current state to `force`
     /// (one entry per vertex), N.
+    #[inline(always)]
     pub(crate) fn add_elastic_forces(&self, force: &mut [Vec3]) {
         let (x, v) = (&self.position, &self.velocity);
         let k = self.spring_constant;
@@ -538,6 +540,7 @@ impl Membrane {
 
     /// Adds the pressure load `A dp` along each triangle's inward normal (outward when the
     /// outside is evacuated), a third to each corner, to `force`, N; sealed triangles carry none.
+    #[inline(always)]
     pub(crate) fn add_pressure_forces(&self, force: &mut [Vec3]) {
         if self.pressure_difference == 0.0 {
             return;

@@ -28,6 +28,7 @@ pub struct ClosestPoint {
 
 /// Closest point of triangle `(a, b, c)` to `p` (Ericson, Real-Time Collision Detection, 5.1.5:
 /// Voronoi regions of the vertices, then the edges, then the face).
+#[inline(always)]
 pub fn closest_point(p: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> ClosestPoint {
     let ab = b - a;
     let ac = c - a;

@@ -25,6 +25,7 @@
 use std::collections::HashMap;
 
 use super::super::hertz_mindlin::{hertz_mindlin, ContactGeometry};
+use super::super::isa::{isa_dispatch, Isa};
 use super::super::kinematic::{KinematicSphere, SphereLoad};
 use super::super::material::{ContactTable, MaterialId};
 use super::super::parallel::{split_front, Team};
@@ -361,6 +362,7 @@ impl Boundaries {
         dt: f64,
         step: u64,
         team: &Team,
+        isa: Isa,
     ) -> BoundaryStats {
         let n = s.position.len();
         let n_tasks = if self.pairs.len() + self.elastic_work() >= PARALLEL_MIN_WORK {
@@ -403,7 +405,7 @@ impl Boundaries {
         }
         let (membranes, objects) = (&self.membranes, &self.objects);
         team.map(work, &|task: SphereTask| {
-            task.run(s, membranes, objects, table, dt)
+            sphere_task(isa, task, s, membranes, objects, table, dt)
         });
 
         // Sums in thread order: the first buffer becomes the vertex forces as it is.
@@ -438,7 +440,7 @@ impl Boundaries {
                 m.add_pressure_forces(&mut force);
                 m.force = force;
             } else {
-                m.add_internal_forces();
+                internal_forces(isa, m);
             }
         }
         for (k, m) in self.membranes.iter_mut().enumerate() {
@@ -588,44 +590,62 @@ impl BoundaryStats {
     }
 }
 
-impl SphereTask<'_> {
-    fn run(
-        self,
-        s: &SphereView,
-        membranes: &[Membrane],
-        objects: &[KinematicSphere],
-        table: &ContactTable,
-        dt: f64,
-    ) {
-        let SphereTask {
-            first,
-            pairs,
-            force,
-            torque,
-            object_history,
-            object_touching,
-            scratch,
-            elastic,
-        } = self;
-        sphere_triangle_contacts(
-            s, membranes, first, pairs, force, torque, scratch, table, dt,
-        );
-        sphere_object_contacts(
-            s,
-            objects,
-            first,
-            force,
-            torque,
-            object_history,
-            object_touching,
-            scratch,
-            table,
-            dt,
-        );
-        if elastic {
-            for (m, buf) in membranes.iter().zip(scratch.vertex_force.iter_mut()) {
-                m.add_elastic_forces(buf);
-            }
+isa_dispatch! {
+    /// One task's sphere-triangle and sphere-object contacts (and the membranes' spring and
+    /// hinge forces if it has them), compiled for `isa`.
+    fn sphere_task = sphere_task_body(
+        task: SphereTask, s: &SphereView, membranes: &[Membrane], objects: &[KinematicSphere],
+        table: &ContactTable, dt: f64
+    ) -> ()
+}
+
+isa_dispatch! {
+    /// A membrane's spring, hinge and pressure forces, compiled for `isa`.
+    fn internal_forces = internal_forces_body(m: &mut Membrane) -> ()
+}
+
+#[inline(always)]
+fn internal_forces_body(m: &mut Membrane) {
+    m.add_internal_forces();
+}
+
+#[inline(always)]
+fn sphere_task_body(
+    task: SphereTask,
+    s: &SphereView,
+    membranes: &[Membrane],
+    objects: &[KinematicSphere],
+    table: &ContactTable,
+    dt: f64,
+) {
+    let SphereTask {
+        first,
+        pairs,
+        force,
+        torque,
+        object_history,
+        object_touching,
+        scratch,
+        elastic,
+    } = task;
+    sphere_triangle_contacts(
+        s, membranes, first, pairs, force, torque, scratch, table, dt,
+    );
+    sphere_object_contacts(
+        s,
+        objects,
+        first,
+        force,
+        torque,
+        object_history,
+        object_touching,
+        scratch,
+        table,
+        dt,
+    );
+    if elastic {
+        for (m, buf) in membranes.iter().zip(scratch.vertex_force.iter_mut()) {
+            m.add_elastic_forces(buf);
         }
     }
 }
@@ -634,6 +654,7 @@ impl SphereTask<'_> {
 /// every sphere in `first..first + force.len()`): forces on the spheres into `force`/`torque`
 /// (indexed from `first`), on the vertices into the task's buffers.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn sphere_triangle_contacts(
     s: &SphereView,
     membranes: &[Membrane],
@@ -721,6 +742,7 @@ fn sphere_triangle_contacts(
 /// The contacts of the spheres `first..first + force.len()` with the kinematic spheres: forces
 /// into `force`/`torque` (indexed from `first`), loads into the task's.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn sphere_object_contacts(
     s: &SphereView,
     objects: &[KinematicSphere],
@@ -813,6 +835,7 @@ fn near_box((lo, hi): &(Vec3, Vec3), x: &Vec3, reach: f64) -> bool {
 /// distances keep the lowest triangle, so a point shared by several triangles counts once. An
 /// edge or corner elsewhere (a fold or a spike of the membrane pressed between spheres) still
 /// counts. `slot_of` is scratch of one entry per triangle, `u32::MAX` on entry and on return.
+#[inline(always)]
 fn select_contacts(cands: &mut [Candidate], m: &Membrane, slot_of: &mut Vec<u32>) {
     slot_of.resize(m.triangles.len(), u32::MAX);
     for (k, c) in cands.iter().enumerate() {
