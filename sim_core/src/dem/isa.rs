@@ -1,5 +1,6 @@
-//! The instruction set of the DEM core's two hot loops (the force kernel and the integrator),
-//! chosen at run time.
+//! The instruction set of the DEM core's hot loops, chosen at run time: the sphere-sphere force
+//! kernel, the integrator, the sphere-triangle and sphere-object contacts, and the membranes'
+//! spring, hinge and pressure forces.
 //!
 //! The default build targets the x86-64 baseline (SSE2), so one binary runs on every x86-64
 //! machine. The hot loops are also compiled for AVX2 and for AVX-512 (the x86-64-v3 and -v4
@@ -11,8 +12,7 @@
 
 use std::fmt;
 
-/// Which instruction sets the force kernel and the integrator may use (a setting; the state does
-/// not depend on it).
+/// Which instruction sets the hot loops may use (a setting; the state does not depend on it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum VectorInstructions {
     /// The best set this CPU has: AVX-512, AVX2 or the baseline.

@@ -68,8 +68,8 @@ pub struct DemSettings {
     /// Keeps the force loop cache-friendly in large packings; sphere `i` of
     /// [`DemWorld::particles`] is then the one with original index `particles().id[i]`.
     pub spatial_sort_every: u64,
-    /// Instruction sets the force kernel and the integrator may use ([`super::isa`]). The state
-    /// does not depend on it, bit for bit; the speed does.
+    /// Instruction sets the hot loops may use ([`super::isa`]). The state does not depend on it,
+    /// bit for bit; the speed does.
     pub vector_instructions: VectorInstructions,
 }
 
@@ -184,7 +184,7 @@ pub struct DemWorld {
     synchronized: bool,
     /// The worker threads of the fork-joins (only the caller at one thread).
     team: Team,
-    /// The instruction set of the force kernel and the integrator.
+    /// The instruction set of the hot loops.
     isa: Isa,
     diagnostics: Diagnostics,
     failed: Option<SimError>,
@@ -962,8 +962,8 @@ impl DemWorld {
         &self.settings
     }
 
-    /// The instruction set the force kernel and the integrator run with
-    /// ([`DemSettings::vector_instructions`] on this CPU).
+    /// The instruction set the hot loops run with ([`DemSettings::vector_instructions`] on this
+    /// CPU).
     pub fn isa(&self) -> Isa {
         self.isa
     }

@@ -65,14 +65,24 @@ struct BoxRun {
     warmup_steps: Option<u64>,
 }
 
+impl BoxRun {
+    /// The scene with its timed and warm-up step counts.
+    fn load(&self) -> Result<(BoxScene, u64, u64), sim_core::ConfigError> {
+        let scene = BoxScene::load(&self.scene)?;
+        let steps = self.steps.unwrap_or(scene.steps);
+        let warmup = self.warmup_steps.unwrap_or(scene.warmup_steps);
+        Ok((scene, steps, warmup))
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a box scene and print throughput and end-state figures, one `key: value` per line.
     Bench {
         #[command(flatten)]
         run: BoxRun,
-        /// Instruction sets of the force kernel and the integrator: `auto` (the best this CPU
-        /// has: AVX-512, AVX2 or the baseline) or `baseline` (SSE2). The end state is the same
+        /// Instruction sets of the hot loops: `auto` (the best this CPU has: AVX-512, AVX2 or
+        /// the baseline) or `baseline` (SSE2). The end state is the same
         /// bit for bit; the speed is not.
         #[arg(long, value_enum, default_value_t = VectorChoice::Auto)]
         vector_instructions: VectorChoice,
@@ -590,9 +600,7 @@ fn bench_isa(run: &BoxRun, block: u64) -> Result<IsaComparison, Box<dyn std::err
     if block == 0 {
         return Err("--block: must be at least 1".into());
     }
-    let scene = BoxScene::load(&run.scene)?;
-    let steps = run.steps.unwrap_or(scene.steps);
-    let warmup = run.warmup_steps.unwrap_or(scene.warmup_steps);
+    let (scene, steps, warmup) = run.load()?;
     let threads = run.threads;
     let build = |choice| {
         let mut s = scene.clone();
@@ -643,11 +651,9 @@ fn bench(
     run: &BoxRun,
     vector_instructions: VectorInstructions,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let mut scene = BoxScene::load(&run.scene)?;
+    let (mut scene, steps, warmup) = run.load()?;
     scene.settings.vector_instructions = vector_instructions;
-    let (threads, steps, warmup) = (run.threads, run.steps, run.warmup_steps);
-    let steps = steps.unwrap_or(scene.steps);
-    let warmup = warmup.unwrap_or(scene.warmup_steps);
+    let threads = run.threads;
     let before = LIVE_BYTES.load(Ordering::Relaxed);
     let mut world = scene.build(threads)?;
     let n = world.particles().len();
