@@ -443,6 +443,35 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
     );
 }
 
+/// The fast cup scenes differ from the cup scenes in the protocol alone: the object starts 1 mm
+/// below the bag instead of 5 mm and goes in at twice the speed, so the grip process takes fewer
+/// steps (README, "A faster protocol", measures what that costs over six packings). The test
+/// also checks that the protocol cuts the stage travel time before the relaxation by more than a
+/// third, which is what the saving rests on.
+#[test]
+fn the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach() {
+    for (cup, fast) in [
+        ("gripper_eps_cup.yaml", "gripper_eps_cup_fast.yaml"),
+        ("gripper_glass_cup.yaml", "gripper_glass_cup_fast.yaml"),
+    ] {
+        let mut base = scene(cup);
+        let fast = scene(fast);
+        fast.validate().expect("valid");
+        let travel = |s: &GripperSpec| {
+            (s.process.approach_gap + s.process.indentation_depth) / s.process.immersion_speed
+        };
+        let (slow_s, fast_s) = (travel(&base), travel(&fast));
+        println!("{cup}: stage travel into the bag {slow_s:.3} s, fast {fast_s:.3} s");
+        assert!(
+            fast_s < slow_s * (2.0 / 3.0),
+            "{fast_s} s against {slow_s} s"
+        );
+        base.process.approach_gap = 0.001;
+        base.process.immersion_speed = 0.2;
+        assert_eq!(base, fast, "{cup} with the faster approach");
+    }
+}
+
 /// The coarse cup scene holds the object, so its cycle has a profile at the holding force:
 /// the bands of that period sum to the holding force, and the lift is carried by friction
 /// beyond what the grains' own friction (0.5, EPS) could give, i.e. by the membrane's (1.16). (The
