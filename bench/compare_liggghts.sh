@@ -82,6 +82,7 @@ compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT REPEAT -> prints, 
     printf "ratio_1thread_vs_liggghts_1proc: %.2f\n", j1 / l1
     printf "ratio_2thread_vs_liggghts_1proc: %.2f\n", j2 / l1
     printf "ratio_2thread_vs_liggghts_best: %.2f\n", j2 / best
+    printf "ratio_2thread_vs_liggghts_2proc: %.2f\n", j2 / l2
     printf "mean_height_m: liggghts %s jamgrip %s (rel diff %.3f %%; 2 threads %s)\n", lz, jz, 100 * (jz - lz) / lz, jz2
     printf "mean_coordination: liggghts %s jamgrip %s (rel diff %.2f %%; 2 threads %s)\n", lc, jc, 100 * (jc - lc) / lc, jc2
     printf "kinetic_energy_j: liggghts %s jamgrip %s\n", lk, jk
