@@ -650,4 +650,7 @@ def test_a_node_stopped_with_sigint_releases_its_peers_at_once(ros, start_suite)
     ros.destroy_subscription(sub)
     print(f"{ns}/clock: {before:.0f} Hz before, {after:.0f} Hz {wait:.0f} s after the force estimator stopped "
           f"(0 Hz if its readers were still matched)")
-    assert after > 0.8 * before
+    # Matched stale readers make every write wait 100 ms: at most 10 Hz. The host's own speed
+    # drifts by up to 2x within minutes (one CI run: 669 Hz before, 456 Hz after, no stall), so
+    # the bound sits between the two: a third of the rate before, which is above 100 Hz.
+    assert after > before / 3, f"{after:.0f} Hz after against {before:.0f} Hz before: the writers stall"
