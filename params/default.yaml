@@ -13,6 +13,7 @@ gripper_sim:
     marker_period: 0.2            # s of wall time between sim/markers
     lockstep_timeout: 1.0         # s of wall time to wait for a controller's answer
     threads: 0                    # DEM force loop threads, 0: by fidelity (1 at coarse, else 2); applied at sim/reset
+    packing_dir: ""               # directory of packing files (jamgrip's): read the fill there or pack and write it; "": pack at every reset
 vacuum_controller:
   ros__parameters:
     ambient_pressure: 101325.0    # Pa

@@ -29,9 +29,11 @@ pub enum Kind {
         max: f64,
         max_open: bool,
     },
-    /// A string, one of `choices` when given (empty: any non-empty string).
+    /// A string, one of `choices` when given (empty: any non-empty string, or any string at all
+    /// with `allow_empty`).
     String {
         choices: &'static [&'static str],
+        allow_empty: bool,
     },
     /// A list of non-empty strings.
     StringArray,
@@ -92,8 +94,11 @@ impl Kind {
                 if *min_open { "(" } else { "[" },
                 if *max_open { ")" } else { "]" }
             ),
-            Kind::String { choices } if choices.is_empty() => "a non-empty string".into(),
-            Kind::String { choices } => format!("one of {}", choices.join(", ")),
+            Kind::String {
+                allow_empty: true, ..
+            } => "a string (empty: none)".into(),
+            Kind::String { choices, .. } if choices.is_empty() => "a non-empty string".into(),
+            Kind::String { choices, .. } => format!("one of {}", choices.join(", ")),
             Kind::StringArray => "a list of non-empty strings".into(),
         }
     }
@@ -131,7 +136,24 @@ impl ParamSpec {
             name,
             default: ParameterValue::String(default.to_string()),
             description,
-            kind: Kind::String { choices },
+            kind: Kind::String {
+                choices,
+                allow_empty: false,
+            },
+            read_only: false,
+        }
+    }
+
+    /// A string parameter that may be empty (its default: empty means none).
+    pub fn optional_string(name: &'static str, description: &'static str) -> Self {
+        ParamSpec {
+            name,
+            default: ParameterValue::String(String::new()),
+            description,
+            kind: Kind::String {
+                choices: &[],
+                allow_empty: true,
+            },
             read_only: false,
         }
     }
@@ -199,8 +221,16 @@ impl ParamSpec {
                     ))
                 }
             }
-            (Kind::String { choices }, ParameterValue::String(s)) => {
-                if s.is_empty() || (!choices.is_empty() && !choices.contains(&s.as_str())) {
+            (
+                Kind::String {
+                    choices,
+                    allow_empty,
+                },
+                ParameterValue::String(s),
+            ) => {
+                if (s.is_empty() && !allow_empty)
+                    || (!s.is_empty() && !choices.is_empty() && !choices.contains(&s.as_str()))
+                {
                     bad(format!("'{s}' is not {}", self.kind.range_text()))
                 } else {
                     Ok(())
@@ -633,7 +663,28 @@ mod tests {
                 "level",
             ),
             ParamSpec::integer("seed", 1, 0, 1000, "seed"),
+            ParamSpec::string("scene", "gripper_eps", &[], "scene"),
+            ParamSpec::optional_string("packing_dir", "directory or none"),
         ]
+    }
+
+    #[test]
+    fn only_an_optional_string_may_be_empty() {
+        let p = Params::declare(specs(), None, "/g/n", &[], &[]).unwrap();
+        assert_eq!(p.values().string("packing_dir"), "");
+        let e = p
+            .set_all(&[("scene".into(), ParameterValue::String(String::new()))])
+            .unwrap_err();
+        assert!(
+            e.contains("scene") && e.contains("a non-empty string"),
+            "{e}"
+        );
+        p.set_all(&[("packing_dir".into(), ParameterValue::String("packs".into()))])
+            .unwrap();
+        p.set_all(&[("packing_dir".into(), ParameterValue::String(String::new()))])
+            .unwrap();
+        assert_eq!(p.values().string("packing_dir"), "");
+        assert_eq!(p.values().string("scene"), "gripper_eps");
     }
 
     #[test]

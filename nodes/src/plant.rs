@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use sim_core::grip::{AnalyticGripper, Fidelity};
+use sim_core::scene::packing_file::{self, PackingOrigin};
 use sim_core::scene::{GripperRig, GripperSpec};
 
 use crate::markers::SceneView;
@@ -98,8 +99,15 @@ pub enum Plant {
 
 impl Plant {
     /// Builds the plant of `spec` at `fidelity` (packing and settling at the DEM levels: seconds
-    /// to minutes).
-    pub fn build(spec: &GripperSpec, fidelity: Fidelity, threads: usize) -> Result<Plant, String> {
+    /// to minutes). With `packing_dir`, the DEM levels read their fill from the packing file
+    /// of `jamgrip` ([`packing_file::file_name`]) there, or pack and write it; the second value
+    /// then says which (`packing read from <path>` or `packing written to <path>`).
+    pub fn build(
+        spec: &GripperSpec,
+        fidelity: Fidelity,
+        threads: usize,
+        packing_dir: Option<&Path>,
+    ) -> Result<(Plant, Option<String>), String> {
         match fidelity {
             Fidelity::Analytic => {
                 let gripper = spec.analytic();
@@ -118,21 +126,39 @@ impl Plant {
                     object_center: [0.0, 0.0, 0.0],
                     object_radius: spec.object_radius,
                 };
-                Ok(Plant::Analytic { gripper, bag })
+                Ok((Plant::Analytic { gripper, bag }, None))
             }
             level => {
                 let spec = spec.at_fidelity(level);
-                let packing = spec.pack().map_err(|e| e.to_string())?;
+                let (packing, note) = match packing_dir {
+                    Some(dir) => {
+                        std::fs::create_dir_all(dir).map_err(|e| {
+                            format!("packing_dir: cannot create {}: {e}", dir.display())
+                        })?;
+                        let path = dir.join(packing_file::file_name(&spec));
+                        let (packing, origin) = packing_file::load_or_pack(&spec, &path)
+                            .map_err(|e| format!("packing_dir: {e}"))?;
+                        let verb = match origin {
+                            PackingOrigin::Read => "read from",
+                            PackingOrigin::Written => "written to",
+                        };
+                        (packing, Some(format!("packing {verb} {}", path.display())))
+                    }
+                    None => (spec.pack().map_err(|e| e.to_string())?, None),
+                };
                 let mut rig = spec
                     .rig(&packing, threads, &mut |_, _| {})
                     .map_err(|e| e.to_string())?;
                 if let Some(f) = rig.failure.take() {
                     return Err(format!("settling failed: {f}"));
                 }
-                Ok(Plant::Dem {
-                    rig: Box::new(rig),
-                    particle_radius: spec.particle_radius,
-                })
+                Ok((
+                    Plant::Dem {
+                        rig: Box::new(rig),
+                        particle_radius: spec.particle_radius,
+                    },
+                    note,
+                ))
             }
         }
     }

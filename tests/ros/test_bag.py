@@ -216,3 +216,87 @@ def test_bad_recorder_input_is_refused_before_recording(tmp_path):
     assert "/not/a/contract/topic" in e and not new.exists()
     e = refused("-p", f"output:={new}", "-p", "topics:=[/x:foo_msgs/msg/Bar]")
     assert "foo_msgs/msg/Bar" in e and not new.exists()
+
+
+def _children_of(pid):
+    """PIDs whose parent is `pid` (from /proc)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = open(f"/proc/{d}/stat").read()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+                out.append(int(d))
+    return out
+
+
+def _running(pid):
+    """The process exists and is not a zombie."""
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_bringup_awaits_a_cycle_far_longer_than_its_resend_window():
+    """bringup sends `grip_cycle/run` again only while grip/phase stays idle (a lost request).
+    Here the cycle runs at a quarter of real time, so its reply comes many times `--resend-after`
+    after the request: bringup must keep waiting on it. (With a fixed wait per request, as
+    before, the resend would be refused as busy and the grip would fail; a full-fidelity cycle
+    outlasted the old fixed 600 s.)"""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    resend_after = 0.5
+    t0 = time.time()
+    p = subprocess.run([os.path.join(BIN_DIR, "bringup"), "--grip", "--namespace", "/bringup_slow",
+                        "--params", os.path.join(REPO, "params", "default.yaml"),
+                        "--max-real-time-factor", "0.25", "--resend-after", str(resend_after)],
+                       cwd=REPO, env=env, capture_output=True, text=True, timeout=300,
+                       preexec_fn=_die_with_parent)
+    print(p.stdout)
+    print(p.stderr[-3000:])
+    assert p.returncode == 0
+    m = re.search(r"replied (\S+) s after the first request, to request (\d+) of (\d+) sent", p.stderr)
+    assert m, "no reply line"
+    replied_after, answered, sent = float(m.group(1)), int(m.group(2)), int(m.group(3))
+    print(f"reply {replied_after} s after the first request (resend window {resend_after} s), "
+          f"request {answered} of {sent} answered; bringup took {time.time() - t0:.1f} s")
+    assert replied_after > 4 * resend_after
+    assert re.search(r"^holding_force_n: \S+$", p.stdout, re.M)
+    # A resend happens only for a request that never started the cycle.
+    assert sent == answered or "an earlier one runs the cycle" in p.stderr
+
+
+def test_bringup_gives_up_at_its_timeout_and_stops_every_node():
+    """A full-fidelity scene packs for minutes before the simulation runs: with `--timeout 3`
+    bringup says what it was waiting for, exits 1 and leaves no node behind."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN))
+    t0 = time.time()
+    p = subprocess.Popen([os.path.join(BIN_DIR, "bringup"), "--grip", "--namespace", "/bringup_timeout",
+                          "--params", os.path.join(REPO, "params", "default.yaml"),
+                          "--fidelity", "full", "--timeout", "3"],
+                         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_die_with_parent)
+    children = set()
+    while p.poll() is None and time.time() - t0 < 60:
+        children.update(_children_of(p.pid))
+        time.sleep(0.05)
+    out, err = p.communicate(timeout=30)
+    took = time.time() - t0
+    print(out)
+    print(err[-2000:])
+    left = [c for c in children if _running(c)]
+    print(f"exit {p.returncode} after {took:.1f} s; children seen {sorted(children)}, still running {left}")
+    for c in left:
+        os.kill(c, signal.SIGKILL)
+    assert p.returncode == 1
+    assert "--timeout 3 s: gripper_sim built no scene" in err
+    assert len(children) == 5 and not left
+    assert took < 30
+    # Bad values are refused before anything starts.
+    for flag, value in (("--timeout", "0"), ("--resend-after", "nan"), ("--timeout", "-1")):
+        q = subprocess.run([os.path.join(BIN_DIR, "bringup"), "--grip", f"{flag}={value}"], cwd=REPO, env=env,
+                           capture_output=True, text=True, timeout=30)
+        print(f"bringup {flag} {value} -> {q.returncode}: {q.stderr.strip().splitlines()[0]}")
+        assert q.returncode == 2 and flag in q.stderr and "(0, 86400]" in q.stderr

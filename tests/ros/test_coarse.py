@@ -9,21 +9,32 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 
 from conftest import NODES, REPO, spin_for, wait_for_nodes
-from test_nodes import holding_force, jamgrip_grip, jamgrip_grip_value, level, run_cycle
+from test_nodes import holding_force, jamgrip_grip_output, jamgrip_grip_value, level, run_cycle
 
 
-def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite):
-    # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled.
+def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite, tmp_path):
+    # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled. The
+    # plant packs into `packing_dir`; sim_core's own grip, the reference, then reads that file
+    # (`jamgrip grip --packing`): the node and jamgrip share their packing files.
+    packs = tmp_path / "packs"  # created by gripper_sim
     start_suite(ns="/coarse", remaps=["/clock:=/coarse/clock"],
                 params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
-                                        "max_real_time_factor": 0.0}})
+                                        "max_real_time_factor": 0.0, "packing_dir": str(packs)}})
     wait_for_nodes(ros, "/coarse", NODES)
     t = time.time()
     r = run_cycle(ros, "/coarse", timeout=900.0)
     wall = time.time() - t
     assert r.success, r.message
     node_force = holding_force(r)
-    reference = jamgrip_grip("coarse", "gripper_glass")
+    files = sorted(packs.iterdir())
+    print("gripper_sim wrote", [f.name for f in files])
+    assert len(files) == 1 and files[0].name.startswith("packing_seed1_")
+    written = files[0].read_bytes()
+    out = jamgrip_grip_output("coarse", os.path.join(REPO, "params", "gripper_glass.yaml"),
+                              "--packing", str(files[0]))
+    assert f"packing: read from {files[0]}" in out
+    assert files[0].read_bytes() == written
+    reference = float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
     # 2 % of the reference, or the force estimator's contact threshold (0.05 N) when the
     # reference is below it (the DEM holds nothing here: issue 4).
     tol = max(0.02 * abs(reference), 0.05)

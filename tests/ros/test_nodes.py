@@ -72,7 +72,7 @@ SERVICES = {
     "grip_cycle/abort": Trigger,
 }
 PARAMETERS = {
-    "gripper_sim": ["scene", "fidelity", "max_real_time_factor", "seed"],
+    "gripper_sim": ["scene", "fidelity", "max_real_time_factor", "seed", "packing_dir"],
     "vacuum_controller": ["ambient_pressure", "max_vacuum", "time_constant", "fluidize_pressure"],
     "stage_controller": ["max_velocity", "max_acceleration", "min_position", "max_position", "force_limit"],
     "force_estimator": ["cutoff_frequency", "contact_threshold"],
@@ -141,13 +141,18 @@ def get_params(ros, node_fqn, names):
     return r.values
 
 
-def jamgrip_grip_value(key, fidelity, scene_path, *extra):
-    """One `key: value` of sim_core's own grip (`jamgrip grip`) on the scene file `scene_path`."""
-    out = subprocess.run(
+def jamgrip_grip_output(fidelity, scene_path, *extra):
+    """The output of sim_core's own grip (`jamgrip grip`) on the scene file `scene_path`."""
+    return subprocess.run(
         [os.path.join(BIN_DIR, "jamgrip"), "grip", "--fidelity", fidelity,
          "--scene", str(scene_path), *extra],
         capture_output=True, text=True, check=True,
     ).stdout
+
+
+def jamgrip_grip_value(key, fidelity, scene_path, *extra):
+    """One `key: value` of sim_core's own grip (`jamgrip grip`) on the scene file `scene_path`."""
+    out = jamgrip_grip_output(fidelity, scene_path, *extra)
     return float(re.search(rf"^{key}: (\S+)", out, re.M).group(1))
 
 
@@ -311,6 +316,11 @@ def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, sui
     assert get_params(ros, fqn, ["time_constant"])[0].double_value == before
     res = set_params(ros, "/gripper/gripper_sim", fidelity="best")[0]
     assert not res.successful and "analytic" in res.reason
+    readme = os.path.join(REPO, "README.md")  # a file, not a directory
+    res = set_params(ros, "/gripper/gripper_sim", packing_dir=readme)[0]
+    print("packing_dir:", res.reason)
+    assert not res.successful and "packing_dir" in res.reason and readme in res.reason
+    assert get_params(ros, "/gripper/gripper_sim", ["packing_dir"])[0].string_value == ""
     res = set_params(ros, "/gripper/stage_controller", min_position=0.5)[0]
     print("cross check:", res.reason)
     assert not res.successful and "max_position" in res.reason

@@ -3,22 +3,28 @@
 //!
 //! ```text
 //! bringup [--params FILE] [--namespace NS] [--fidelity default|analytic|coarse|medium|full] [--scene S]
-//!         [--record DIR] [--grip] [--max-real-time-factor X]
+//!         [--record DIR] [--grip] [--max-real-time-factor X] [--timeout S] [--resend-after S]
 //! ```
 //!
-//! With `--grip` it calls `grip_cycle/run`, prints `holding_force_n: <N>` and `valid: true|false` (and, recording,
-//! `bag: <DIR>` and `plot: <DIR>/grip.png` from `bag_plot`), then stops everything. SIGINT or SIGTERM stops the children (SIGINT first, as launch does,
+//! With `--grip` it waits for gripper_sim to build its scene, calls `grip_cycle/run` (once,
+//! unless grip/phase shows the request was lost: [`run_one_cycle`]), prints `holding_force_n:
+//! <N>` and `valid: true|false` (and, recording, `bag: <DIR>` and `plot: <DIR>/grip.png` from
+//! `bag_plot`), then stops everything; `--timeout` bounds the whole wait. SIGINT or SIGTERM stops the children (SIGINT first, as launch does,
 //! so the recorder closes its bag); a child that dies is reported with its name and exit status
 //! and the others are stopped.
 
 use std::path::PathBuf;
 use std::process::Stdio;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use clap::Parser;
-use msgs::std_srvs::Trigger;
-use nodes::ros::{call_trigger, NodeBuilder};
-use nodes::NodeError;
+use msgs::sensor_msgs::JointState;
+use msgs::std_msgs::String as RosString;
+use msgs::std_srvs::{Trigger, TriggerRequest, TriggerResponse};
+use nodes::ros::{on_message, NodeBuilder, TriggerClient, Wire};
+use nodes::{qos, NodeError};
 use tokio::process::{Child, Command};
 
 #[derive(Parser, Debug)]
@@ -45,6 +51,25 @@ struct Cli {
     /// gripper_sim's max_real_time_factor (0: unthrottled).
     #[arg(long)]
     max_real_time_factor: Option<f64>,
+    /// With --grip: the longest wall time, s, from the start to the cycle's reply (building the
+    /// scene included: a full-fidelity cup scene packs and settles for minutes first).
+    #[arg(long, default_value_t = 3600.0, value_parser = positive_seconds)]
+    timeout: f64,
+    /// With --grip: a `grip_cycle/run` request after which grip/phase stays `idle` this long
+    /// (s of wall time) was lost, and is sent again (at most 5 sends). Once the phase has
+    /// moved, the cycle is running and bringup waits for its reply, however long it takes.
+    #[arg(long, default_value_t = 30.0, value_parser = positive_seconds)]
+    resend_after: f64,
+}
+
+/// A positive, finite number of seconds (at most a day).
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    let x: f64 = s.parse().map_err(|e| format!("{e}"))?;
+    if x.is_finite() && x > 0.0 && x <= 86_400.0 {
+        Ok(x)
+    } else {
+        Err(format!("{x} is outside (0, 86400] s"))
+    }
 }
 
 /// Pause after starting each child before the next (see the start loop).
@@ -138,6 +163,9 @@ async fn run() -> Result<i32, NodeError> {
             .join(", ")
     );
 
+    let started_at = Instant::now();
+    let timeout = Duration::from_secs_f64(cli.timeout);
+    let resend_after = Duration::from_secs_f64(cli.resend_after);
     let grip = async {
         if !cli.grip {
             return std::future::pending::<Result<(f64, bool), String>>().await;
@@ -155,28 +183,44 @@ async fn run() -> Result<i32, NodeError> {
         let client = b
             .client::<Trigger>("grip_cycle/run")
             .map_err(|e| e.to_string())?;
+        let phase_sub = b
+            .subscription::<RosString>("grip/phase", qos::latched())
+            .map_err(|e| e.to_string())?;
+        let joint_sub = b
+            .subscription::<JointState>("stage/joint_states", qos::stream())
+            .map_err(|e| e.to_string())?;
         let _node = b.start().map_err(|e| e.to_string())?;
+        let phases = Arc::new(Mutex::new(Vec::<String>::new()));
+        {
+            let phases = phases.clone();
+            on_message(phase_sub, move |m: RosString| {
+                phases.lock().unwrap().push(m.data)
+            });
+        }
+        let sim_running = Arc::new(AtomicBool::new(false));
+        {
+            let sim_running = sim_running.clone();
+            on_message(joint_sub, move |_: JointState| {
+                sim_running.store(true, Ordering::Relaxed)
+            });
+        }
         // Past discovery and the asymmetric first-sample gap (DESIGN.md section 4).
         tokio::time::sleep(Duration::from_secs(4)).await;
-        for attempt in 1..=5 {
-            match call_trigger(&client, Duration::from_secs(600)).await {
-                Ok(r) if r.success => {
-                    let f = r
-                        .message
-                        .split("holding_force_n: ")
-                        .nth(1)
-                        .and_then(|s| s.split(';').next())
-                        .and_then(|s| s.trim().parse::<f64>().ok())
-                        .ok_or_else(|| format!("no holding force in the reply: {}", r.message))?;
-                    let valid = !r.message.contains("valid: false");
-                    eprintln!("bringup: {}", r.message);
-                    return Ok((f, valid));
-                }
-                Ok(r) => return Err(format!("grip_cycle/run failed: {}", r.message)),
-                Err(e) => eprintln!("bringup: grip_cycle/run attempt {attempt}: {e}"),
-            }
+        wait_for_the_simulation(&sim_running, started_at, timeout).await?;
+        let r = run_one_cycle(&client, &phases, resend_after, started_at + timeout).await?;
+        if !r.success {
+            return Err(format!("grip_cycle/run failed: {}", r.message));
         }
-        Err("grip_cycle/run did not answer".to_string())
+        let f = r
+            .message
+            .split("holding_force_n: ")
+            .nth(1)
+            .and_then(|s| s.split(';').next())
+            .and_then(|s| s.trim().parse::<f64>().ok())
+            .ok_or_else(|| format!("no holding force in the reply: {}", r.message))?;
+        let valid = !r.message.contains("valid: false");
+        eprintln!("bringup: {}", r.message);
+        Ok((f, valid))
     };
 
     use tokio::signal::unix::{signal, SignalKind};
@@ -232,6 +276,144 @@ async fn run() -> Result<i32, NodeError> {
         }
     }
     Ok(code)
+}
+
+/// Most `grip_cycle/run` requests sent for one cycle.
+const MAX_SENDS: usize = 5;
+
+/// After grip/phase shows `done` or `failed`, grip_cycle vents and stops the stage (each a
+/// service call of at most its `service_timeout`, 5 s by default) and replies: a reply that has
+/// not come this long after was lost.
+const REPLY_GRACE: Duration = Duration::from_secs(120);
+
+/// Waits until `stage/joint_states` flows: gripper_sim has built its scene (the DEM fidelities
+/// pack and settle the fill first, minutes at `full`) and its clock runs. grip_cycle waits for
+/// the same thing before a cycle; waiting here keeps the request's own wait short.
+async fn wait_for_the_simulation(
+    running: &AtomicBool,
+    started_at: Instant,
+    timeout: Duration,
+) -> Result<(), String> {
+    if running.load(Ordering::Relaxed) {
+        return Ok(());
+    }
+    eprintln!("bringup: waiting for gripper_sim to build its scene (stage/joint_states)");
+    while !running.load(Ordering::Relaxed) {
+        if started_at.elapsed() > timeout {
+            return Err(format!(
+                "--timeout {:.0} s: gripper_sim built no scene (no stage/joint_states) in that time",
+                timeout.as_secs_f64()
+            ));
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    eprintln!(
+        "bringup: the simulation runs ({:.1} s after the start)",
+        started_at.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// Calls `grip_cycle/run` and waits for its reply.
+///
+/// No fixed wait on the reply: a cycle at the `full` fidelity takes many minutes of wall time,
+/// and a request sent again while the first one runs is refused as busy (and ros2-client drops
+/// the reply to a request it is no longer waiting on). Instead `phases` (every grip/phase
+/// message received) tells what happened to the request:
+/// - the phase stays `idle` for `resend_after` after a send: the request was lost (a
+///   discovery gap), and it is sent again, at most [`MAX_SENDS`] times;
+/// - the phase has moved: a request of ours runs the cycle. Its reply is awaited until
+///   `deadline`, or until [`REPLY_GRACE`] after the phase showed `done` or `failed`. A later
+///   request of ours refused as busy is the expected answer to a resend and is passed over.
+///
+/// A reply to any request sent here ends the wait.
+async fn run_one_cycle(
+    client: &TriggerClient,
+    phases: &Mutex<Vec<String>>,
+    resend_after: Duration,
+    deadline: Instant,
+) -> Result<TriggerResponse, String> {
+    let seen_before = phases.lock().unwrap().len();
+    let first_send = Instant::now();
+    let mut sent = Vec::new();
+    let mut last_send = Instant::now();
+    let mut running = false;
+    let mut ended_at: Option<(Instant, String)> = None;
+    loop {
+        if !running && (sent.is_empty() || last_send.elapsed() >= resend_after) {
+            if sent.len() == MAX_SENDS {
+                return Err(format!(
+                    "grip/phase stayed idle for {:.1} s after each of {MAX_SENDS} grip_cycle/run \
+                     requests: is grip_cycle running in this namespace?",
+                    resend_after.as_secs_f64()
+                ));
+            }
+            if !sent.is_empty() {
+                eprintln!(
+                    "bringup: grip/phase still idle {:.1} s after grip_cycle/run request {}: sending it again",
+                    resend_after.as_secs_f64(),
+                    sent.len()
+                );
+            }
+            let id = client
+                .async_send_request(Wire(TriggerRequest::default()))
+                .await
+                .map_err(|e| format!("grip_cycle/run: {e:?}"))?;
+            sent.push(id);
+            last_send = Instant::now();
+        }
+        while let Some((id, Wire(reply))) = client
+            .receive_response()
+            .map_err(|e| format!("grip_cycle/run reply: {e:?}"))?
+        {
+            let Some(k) = sent.iter().position(|s| *s == id) else {
+                continue; // another client's
+            };
+            if k > 0 && !reply.success && reply.message.contains("busy") {
+                eprintln!(
+                    "bringup: request {} was refused ({}): an earlier one runs the cycle",
+                    k + 1,
+                    reply.message
+                );
+                running = true;
+                continue;
+            }
+            eprintln!(
+                "bringup: grip_cycle/run replied {:.1} s after the first request, to request {} of {} sent",
+                first_send.elapsed().as_secs_f64(),
+                k + 1,
+                sent.len()
+            );
+            return Ok(reply);
+        }
+        {
+            let phases = phases.lock().unwrap();
+            for p in &phases[seen_before.min(phases.len())..] {
+                if p != "idle" {
+                    running = true;
+                }
+                if (p == "done" || p == "failed") && ended_at.is_none() {
+                    ended_at = Some((Instant::now(), p.clone()));
+                }
+            }
+        }
+        if let Some((at, phase)) = &ended_at {
+            if at.elapsed() > REPLY_GRACE {
+                return Err(format!(
+                    "grip/phase showed {phase} {:.0} s ago, but no grip_cycle/run reply came",
+                    at.elapsed().as_secs_f64()
+                ));
+            }
+        }
+        if Instant::now() > deadline {
+            let last = phases.lock().unwrap().last().cloned();
+            return Err(format!(
+                "--timeout: no grip_cycle/run reply in time (grip/phase: {})",
+                last.as_deref().unwrap_or("none received")
+            ));
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
 }
 
 /// `cargo run --bin bringup` builds bringup alone: on a fresh clone the nodes it starts are not

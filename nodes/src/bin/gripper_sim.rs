@@ -100,6 +100,10 @@ fn specs() -> Vec<ParamSpec> {
             64,
             "Threads of the DEM force loop (0: by fidelity, 1 at coarse, whose 145 spheres ran slower on 2, else 2); applied at sim/reset",
         ),
+        ParamSpec::optional_string(
+            "packing_dir",
+            "Directory of packing files (jamgrip's, named by seed, radii, membrane level and fill): the DEM fidelities read their fill from it, or pack and write it there (a full-fidelity packing takes minutes); created if missing; empty: pack at every reset; applied at sim/reset",
+        ),
     ]
 }
 
@@ -107,6 +111,15 @@ fn specs() -> Vec<ParamSpec> {
 const INVALID_REGIME: &str = "invalid regime (results not valid)";
 
 fn cross_check(v: &Values) -> Result<(), String> {
+    let dir = v.string("packing_dir");
+    if !dir.is_empty()
+        && std::path::Path::new(&dir).exists()
+        && !std::path::Path::new(&dir).is_dir()
+    {
+        return Err(format!(
+            "packing_dir: `{dir}` is not a directory (give a directory, created at the first reset if missing, or empty to pack at every reset)"
+        ));
+    }
     load_scene(&v.string("scene"), v.i64("seed") as u64).map(|_| ())
 }
 
@@ -160,7 +173,9 @@ fn main() {
     nodes::run_node(2, run())
 }
 
-fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {
+/// The plant of the current parameters, its fidelity, its scene, and where its packing came
+/// from (with `packing_dir`).
+fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String, Option<String>), String> {
     let scene = v.string("scene");
     let spec = load_scene(&scene, v.i64("seed") as u64)?;
     let fidelity = nodes::plant::resolve_fidelity(&v.string("fidelity"), &spec)?;
@@ -169,8 +184,10 @@ fn build_plant(v: &Values) -> Result<(Plant, Fidelity, String), String> {
         0 => 2,
         n => n as usize,
     };
-    let plant = Plant::build(&spec, fidelity, threads)?;
-    Ok((plant, fidelity, scene))
+    let dir = v.string("packing_dir");
+    let dir = (!dir.is_empty()).then(|| std::path::PathBuf::from(dir));
+    let (plant, packing) = Plant::build(&spec, fidelity, threads, dir.as_deref())?;
+    Ok((plant, fidelity, scene, packing))
 }
 
 async fn run() -> Result<(), NodeError> {
@@ -239,7 +256,10 @@ async fn run() -> Result<(), NodeError> {
             .unwrap()
     };
     match first {
-        Ok((plant, fidelity, scene)) => {
+        Ok((plant, fidelity, scene, packing)) => {
+            if let Some(p) = packing {
+                node.log(LogLevel::Info, &p);
+            }
             let mut s = sim.lock().unwrap();
             s.plant = Some(plant);
             s.fidelity = fidelity;
@@ -271,7 +291,10 @@ async fn run() -> Result<(), NodeError> {
                 let mut s = sim.lock().unwrap();
                 s.building = false;
                 match built {
-                    Ok((plant, fidelity, scene)) => {
+                    Ok((plant, fidelity, scene, packing)) => {
+                        if let Some(p) = packing {
+                            node.log(LogLevel::Info, &p);
+                        }
                         let had = s.failure.take();
                         inputs.send_modify(|(stage, pressure)| {
                             for i in [stage, pressure] {

@@ -9,6 +9,7 @@ pub mod box_scene;
 pub mod gripper;
 pub mod hollow_sphere;
 pub mod packing;
+pub mod packing_file;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -19,6 +20,7 @@ pub use box_scene::{BoxScene, BoxSceneSpec};
 pub use gripper::{GripperError, GripperRig, GripperSpec, RigLoad};
 pub use hollow_sphere::{HollowSphereResult, HollowSphereSpec};
 pub use packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
+pub use packing_file::{PackingFileError, PackingOrigin};
 
 /// Reads a ROS 2 parameter file and returns the `ros__parameters` mapping of the first node
 /// that has the key `block`, as a YAML value.

@@ -14,9 +14,9 @@ use std::time::Instant;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use plotters::prelude::*;
 
-use crate::packing_file;
 use sim_core::dem::{SphereLoad, LOAD_BANDS};
 use sim_core::grip::{Fidelity, GripResult, Phase};
+use sim_core::scene::packing_file;
 use sim_core::scene::{GripperSpec, Packing};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
@@ -75,8 +75,7 @@ impl Runner {
     /// The packing of `spec` (a spec at its fidelity): from the packing directory, else made.
     pub(super) fn pack(&self, spec: &GripperSpec) -> Result<Packing, String> {
         match &self.packing_dir {
-            Some(dir) => packing_file::load_or_pack(spec, &dir.join(packing_file::file_name(spec)))
-                .map_err(|e| e.to_string()),
+            Some(dir) => load_or_pack_reporting(spec, &dir.join(packing_file::file_name(spec))),
             None => spec.pack().map_err(|e| e.to_string()),
         }
     }
@@ -156,6 +155,18 @@ impl Runner {
             None => Ok(results.into_iter().flatten().collect()),
         }
     }
+}
+
+/// [`packing_file::load_or_pack`], printing `packing: read from <path>` or `packing: written
+/// to <path>`.
+fn load_or_pack_reporting(spec: &GripperSpec, path: &Path) -> Result<Packing, String> {
+    let (packing, origin) = packing_file::load_or_pack(spec, path).map_err(|e| e.to_string())?;
+    let verb = match origin {
+        packing_file::PackingOrigin::Read => "read from",
+        packing_file::PackingOrigin::Written => "written to",
+    };
+    println!("packing: {verb} {}", path.display());
+    Ok(packing)
 }
 
 /// Wall times of one cycle, s: the packing (0 at the analytic fidelity) and the cycle itself
@@ -399,10 +410,9 @@ pub fn grip(
         spec.validate()?;
     }
     let packing = match packing_file {
-        Some(path) if fidelity != Fidelity::Analytic => Some(packing_file::load_or_pack(
-            &spec.at_fidelity(fidelity),
-            path,
-        )?),
+        Some(path) if fidelity != Fidelity::Analytic => {
+            Some(load_or_pack_reporting(&spec.at_fidelity(fidelity), path)?)
+        }
         _ => None,
     };
     let (r, wall) = run_cycle_from(&spec, fidelity, threads, fidelity.name(), packing.as_ref())?;

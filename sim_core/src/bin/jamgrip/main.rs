@@ -368,7 +368,6 @@ enum Command {
 mod gap_study;
 mod grip_studies;
 mod make_box;
-mod packing_file;
 mod speed_accuracy;
 mod stability_map;
 mod studies;

@@ -5,14 +5,52 @@
 //! packing depends on (seed, particle radius, bag radius, membrane level, fill fraction), a
 //! `# stats:` line, the header `x_m,y_m,z_m` and one sphere centre per line, every number
 //! written so it reads back bit-identically.
+//!
+//! `jamgrip grip --packing`, the studies' `--packing-dir` and `gripper_sim`'s `packing_dir`
+//! parameter share these files.
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-use sim_core::dem::Vec3;
-use sim_core::scene::{GripperSpec, Packing};
+use crate::dem::Vec3;
+use crate::scene::{GripperError, GripperSpec, Packing};
 
 const MAGIC: &str = "# jamgrip gripper packing v1";
+
+/// Why a packing file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum PackingFileError {
+    #[error("packing file {}: cannot read it: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("packing file {}: cannot write it: {source}", path.display())]
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("packing file {}: packed for `{got}`, but the scene needs `{want}`; delete it or name another file", path.display())]
+    OtherKey {
+        path: PathBuf,
+        got: String,
+        want: String,
+    },
+    #[error("packing file {}: {what}", path.display())]
+    Format { path: PathBuf, what: String },
+    /// Packing anew failed (the scene's own check).
+    #[error(transparent)]
+    Pack(#[from] GripperError),
+}
+
+/// Where [`load_or_pack`]'s packing came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PackingOrigin {
+    /// Read from the file.
+    Read,
+    /// Packed anew and written to the file.
+    Written,
+}
 
 /// What a packing depends on, as written in the file's `# key:` line.
 pub fn key(spec: &GripperSpec) -> String {
@@ -27,18 +65,17 @@ pub fn key(spec: &GripperSpec) -> String {
 pub fn load_or_pack(
     spec: &GripperSpec,
     path: &Path,
-) -> Result<Packing, Box<dyn std::error::Error>> {
+) -> Result<(Packing, PackingOrigin), PackingFileError> {
     let want = key(spec);
     if path.exists() {
-        let packing = read(path, &want)?;
-        println!("packing: read from {}", path.display());
-        return Ok(packing);
+        return Ok((read(path, &want)?, PackingOrigin::Read));
     }
     let packing = spec.pack()?;
-    write(path, &want, &packing)
-        .map_err(|e| format!("packing file {}: cannot write it: {e}", path.display()))?;
-    println!("packing: written to {}", path.display());
-    Ok(packing)
+    write(path, &want, &packing).map_err(|source| PackingFileError::Write {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok((packing, PackingOrigin::Written))
 }
 
 /// The file name a study gives the packing of `spec` (a spec at its fidelity) in its packing
@@ -62,43 +99,53 @@ fn write(path: &Path, key: &str, p: &Packing) -> std::io::Result<()> {
     std::fs::write(path, s)
 }
 
-fn read(path: &Path, want: &str) -> Result<Packing, Box<dyn std::error::Error>> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("packing file {}: cannot read it: {e}", path.display()))?;
-    let bad = |what: String| format!("packing file {}: {what}", path.display());
+fn read(path: &Path, want: &str) -> Result<Packing, PackingFileError> {
+    let text = std::fs::read_to_string(path).map_err(|source| PackingFileError::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let bad = |what: String| PackingFileError::Format {
+        path: path.to_path_buf(),
+        what,
+    };
     let mut lines = text.lines();
     if lines.next() != Some(MAGIC) {
-        return Err(bad(format!("the first line is not `{MAGIC}`")).into());
+        return Err(bad(format!("the first line is not `{MAGIC}`")));
     }
     let got = lines
         .next()
         .and_then(|l| l.strip_prefix("# key: "))
         .ok_or_else(|| bad("no `# key:` line".into()))?;
     if got != want {
-        return Err(bad(format!(
-            "packed for `{got}`, but the scene needs `{want}`; delete it or name another file"
-        ))
-        .into());
+        return Err(PackingFileError::OtherKey {
+            path: path.to_path_buf(),
+            got: got.to_string(),
+            want: want.to_string(),
+        });
     }
     let stats = lines
         .next()
         .and_then(|l| l.strip_prefix("# stats: "))
         .ok_or_else(|| bad("no `# stats:` line".into()))?;
-    let stat = |name: &str| -> Result<&str, String> {
-        stats
+    fn stat<T: std::str::FromStr>(stats: &str, name: &str) -> Result<T, String>
+    where
+        T::Err: std::fmt::Display,
+    {
+        let v = stats
             .split(' ')
             .find_map(|kv| kv.strip_prefix(name).and_then(|v| v.strip_prefix('=')))
-            .ok_or_else(|| bad(format!("no `{name}` in the stats line")))
-    };
+            .ok_or_else(|| format!("no `{name}` in the stats line"))?;
+        v.parse().map_err(|e| format!("`{name}={v}`: {e}"))
+    }
     let mut packing = Packing {
-        core_fraction: stat("core_fraction")?.parse()?,
+        core_fraction: stat(stats, "core_fraction").map_err(bad)?,
         positions: Vec::new(),
-        inserted: stat("inserted")?.parse()?,
-        volume_fraction: stat("volume_fraction")?.parse()?,
-        steps: stat("steps")?.parse()?,
+        inserted: stat(stats, "inserted").map_err(bad)?,
+        volume_fraction: stat(stats, "volume_fraction").map_err(bad)?,
+        steps: stat(stats, "steps").map_err(bad)?,
     };
     if lines.next() != Some("x_m,y_m,z_m") {
-        return Err(bad("no `x_m,y_m,z_m` header".into()).into());
+        return Err(bad("no `x_m,y_m,z_m` header".into()));
     }
     for (i, line) in lines.enumerate() {
         let v: Vec<f64> = line
@@ -111,12 +158,14 @@ fn read(path: &Path, want: &str) -> Result<Packing, Box<dyn std::error::Error>> 
                 packing.positions.push(Vec3::new(x, y, z))
             }
             _ => {
-                return Err(bad(format!("sphere {i}: `{line}` is not three finite numbers")).into())
+                return Err(bad(format!(
+                    "sphere {i}: `{line}` is not three finite numbers"
+                )))
             }
         }
     }
     if packing.positions.is_empty() {
-        return Err(bad("no spheres".into()).into());
+        return Err(bad("no spheres".into()));
     }
     Ok(packing)
 }
