@@ -97,7 +97,7 @@ impl Kind {
             Kind::String {
                 allow_empty: true, ..
             } => "a string (empty: none)".into(),
-            Kind::String { choices, .. } if choices.is_empty() => "a non-empty string".into(),
+            Kind::String { choices: [], .. } => "a non-empty string".into(),
             Kind::String { choices, .. } => format!("one of {}", choices.join(", ")),
             Kind::StringArray => "a list of non-empty strings".into(),
         }
