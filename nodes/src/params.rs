@@ -663,14 +663,16 @@ mod tests {
                 "level",
             ),
             ParamSpec::integer("seed", 1, 0, 1000, "seed"),
-            ParamSpec::string("scene", "gripper_eps", &[], "scene"),
-            ParamSpec::optional_string("packing_dir", "directory or none"),
         ]
     }
 
     #[test]
     fn only_an_optional_string_may_be_empty() {
-        let p = Params::declare(specs(), None, "/g/n", &[], &[]).unwrap();
+        let specs = vec![
+            ParamSpec::string("scene", "gripper_eps", &[], "scene"),
+            ParamSpec::optional_string("packing_dir", "directory or none"),
+        ];
+        let p = Params::declare(specs, None, "/g/n", &[], &[]).unwrap();
         assert_eq!(p.values().string("packing_dir"), "");
         let e = p
             .set_all(&[("scene".into(), ParameterValue::String(String::new()))])

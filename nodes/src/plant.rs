@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use sim_core::grip::{AnalyticGripper, Fidelity};
-use sim_core::scene::packing_file::{self, PackingOrigin};
+use sim_core::scene::packing_file;
 use sim_core::scene::{GripperRig, GripperSpec};
 
 use crate::markers::SceneView;
@@ -138,11 +138,8 @@ impl Plant {
                         let path = dir.join(packing_file::file_name(&spec));
                         let (packing, origin) = packing_file::load_or_pack(&spec, &path)
                             .map_err(|e| format!("packing_dir: {e}"))?;
-                        let verb = match origin {
-                            PackingOrigin::Read => "read from",
-                            PackingOrigin::Written => "written to",
-                        };
-                        (packing, Some(format!("packing {verb} {}", path.display())))
+                        let note = format!("packing {} {}", origin.preposition(), path.display());
+                        (packing, Some(note))
                     }
                     None => (spec.pack().map_err(|e| e.to_string())?, None),
                 };

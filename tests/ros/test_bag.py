@@ -264,8 +264,9 @@ def test_bringup_awaits_a_cycle_far_longer_than_its_resend_window():
           f"request {answered} of {sent} answered; bringup took {time.time() - t0:.1f} s")
     assert replied_after > 4 * resend_after
     assert re.search(r"^holding_force_n: \S+$", p.stdout, re.M)
-    # A resend happens only for a request that never started the cycle.
-    assert sent == answered or "an earlier one runs the cycle" in p.stderr
+    # A resend happens only while the phase stays idle (a request lost or late): not while the
+    # cycle runs, which would have reached the 5 sends of a 3 s cycle at one per 0.5 s.
+    assert answered <= sent <= 2
 
 
 def test_bringup_gives_up_at_its_timeout_and_stops_every_node():

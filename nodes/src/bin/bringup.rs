@@ -333,7 +333,7 @@ async fn run_one_cycle(
     resend_after: Duration,
     deadline: Instant,
 ) -> Result<TriggerResponse, String> {
-    let seen_before = phases.lock().unwrap().len();
+    let mut seen = phases.lock().unwrap().len(); // phases before the first send say nothing
     let first_send = Instant::now();
     let mut sent = Vec::new();
     let mut last_send = Instant::now();
@@ -388,14 +388,13 @@ async fn run_one_cycle(
         }
         {
             let phases = phases.lock().unwrap();
-            for p in &phases[seen_before.min(phases.len())..] {
-                if p != "idle" {
-                    running = true;
-                }
+            for p in &phases[seen..] {
+                running |= p != "idle";
                 if (p == "done" || p == "failed") && ended_at.is_none() {
                     ended_at = Some((Instant::now(), p.clone()));
                 }
             }
+            seen = phases.len();
         }
         if let Some((at, phase)) = &ended_at {
             if at.elapsed() > REPLY_GRACE {

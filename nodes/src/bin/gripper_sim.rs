@@ -111,13 +111,11 @@ fn specs() -> Vec<ParamSpec> {
 const INVALID_REGIME: &str = "invalid regime (results not valid)";
 
 fn cross_check(v: &Values) -> Result<(), String> {
-    let dir = v.string("packing_dir");
-    if !dir.is_empty()
-        && std::path::Path::new(&dir).exists()
-        && !std::path::Path::new(&dir).is_dir()
-    {
+    let dir = std::path::PathBuf::from(v.string("packing_dir"));
+    if dir.exists() && !dir.is_dir() {
         return Err(format!(
-            "packing_dir: `{dir}` is not a directory (give a directory, created at the first reset if missing, or empty to pack at every reset)"
+            "packing_dir: `{}` is not a directory (give a directory, created at the first reset if missing, or empty to pack at every reset)",
+            dir.display()
         ));
     }
     load_scene(&v.string("scene"), v.i64("seed") as u64).map(|_| ())

@@ -52,6 +52,16 @@ pub enum PackingOrigin {
     Written,
 }
 
+impl PackingOrigin {
+    /// `read from` or `written to`, for a log line `packing <this> <path>`.
+    pub fn preposition(self) -> &'static str {
+        match self {
+            PackingOrigin::Read => "read from",
+            PackingOrigin::Written => "written to",
+        }
+    }
+}
+
 /// What a packing depends on, as written in the file's `# key:` line.
 pub fn key(spec: &GripperSpec) -> String {
     format!(

@@ -161,11 +161,7 @@ impl Runner {
 /// to <path>`.
 fn load_or_pack_reporting(spec: &GripperSpec, path: &Path) -> Result<Packing, String> {
     let (packing, origin) = packing_file::load_or_pack(spec, path).map_err(|e| e.to_string())?;
-    let verb = match origin {
-        packing_file::PackingOrigin::Read => "read from",
-        packing_file::PackingOrigin::Written => "written to",
-    };
-    println!("packing: {verb} {}", path.display());
+    println!("packing: {} {}", origin.preposition(), path.display());
     Ok(packing)
 }
 
