@@ -106,7 +106,11 @@ fn write(path: &Path, key: &str, p: &Packing) -> std::io::Result<()> {
     for x in &p.positions {
         let _ = writeln!(s, "{:?},{:?},{:?}", x.x, x.y, x.z);
     }
-    std::fs::write(path, s)
+    // Whole or not at all: two runs packing the same seed at once (two nodes, or a node and a
+    // study, on one directory) must never let a third read half a file.
+    let partial = path.with_extension(format!("partial.{}", std::process::id()));
+    std::fs::write(&partial, s)?;
+    std::fs::rename(&partial, path)
 }
 
 fn read(path: &Path, want: &str) -> Result<Packing, PackingFileError> {
