@@ -2,7 +2,7 @@
 
 use integration_tests::{material, TestRng};
 use sim_core::dem::{
-    ContactTable, ContactVariant, DemSettings, DemWorld, Particles, PlaneWall, Vec3,
+    ContactTable, ContactVariant, DemSettings, DemWorld, Particles, PlaneWall, Vec3, WorldSnapshot,
 };
 
 /// 2000 frictional, damped spheres with seeded random start velocities falling into a box.
@@ -268,4 +268,88 @@ fn the_instruction_set_changes_the_speed_not_the_state() {
         );
         assert_eq!(differing, 0);
     }
+}
+
+/// A world taken apart into plain data ([`DemWorld::snapshot`]), written as CBOR (the settled
+/// gripper files' format), read back and rebuilt ([`DemWorld::from_snapshot`]) steps on bit for
+/// bit as the world itself: contact histories, both neighbour lists, the spatial renumbering's
+/// schedule and the thread chunks are all in it. Checked mid-pour on 1 and 2 threads, with
+/// renumbering every 3 cell searches.
+#[test]
+fn a_world_rebuilt_from_its_snapshot_steps_on_bit_for_bit() {
+    for threads in [1, 2] {
+        let w = pour(42, threads);
+        let mut s = w.settings().clone();
+        s.spatial_sort_every = 3;
+        let p = w.particles().clone();
+        let mut original =
+            DemWorld::new(p, w.walls().to_vec(), w.contact_table().clone(), s).expect("pour");
+        original.run(1500).expect("run");
+        let mut bytes = Vec::new();
+        ciborium::into_writer(&original.snapshot().expect("snapshot"), &mut bytes).unwrap();
+        let snapshot: WorldSnapshot = ciborium::from_reader(&bytes[..]).unwrap();
+        let mut rebuilt = DemWorld::from_snapshot(snapshot).expect("rebuilt");
+        assert_eq!(state_bits(&rebuilt), state_bits(&original));
+        original.run(1500).expect("original runs on");
+        rebuilt.run(1500).expect("rebuilt runs on");
+        let (a, b) = (state_bits(&original), state_bits(&rebuilt));
+        let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        println!(
+            "threads {threads}: snapshot of {} bytes at step 1500; after 1500 more, {} contacts, {} \
+             cell searches, {differing} of {} state words differ",
+            bytes.len(),
+            rebuilt.diagnostics().contacts,
+            rebuilt.diagnostics().neighbor_searches,
+            a.len()
+        );
+        assert!(rebuilt.diagnostics().contacts > 500);
+        assert_eq!(differing, 0);
+        assert_eq!(rebuilt.diagnostics(), original.diagnostics());
+        assert_eq!(rebuilt.particles().id, original.particles().id);
+    }
+}
+
+/// A damaged snapshot is refused with what does not fit, before anything steps (the world
+/// would otherwise index out of bounds later): a velocity missing, a neighbour naming a sphere
+/// that is not there.
+#[test]
+fn a_damaged_snapshot_is_refused_with_what_does_not_fit() {
+    let mut w = pour(7, 2);
+    w.run(200).expect("run");
+    let mut bytes = Vec::new();
+    ciborium::into_writer(&w.snapshot().expect("snapshot"), &mut bytes).unwrap();
+    let value: ciborium::Value = ciborium::from_reader(&bytes[..]).unwrap();
+    let damaged = |edit: &dyn Fn(&mut ciborium::Value)| {
+        let mut v = value.clone();
+        edit(&mut v);
+        let mut b = Vec::new();
+        ciborium::into_writer(&v, &mut b).unwrap();
+        let s: WorldSnapshot = ciborium::from_reader(&b[..]).unwrap();
+        DemWorld::from_snapshot(s)
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let e = damaged(&|v| {
+        let velocity = field(field(v, "particles"), "velocity");
+        velocity.as_array_mut().unwrap().pop();
+    });
+    println!("{e}");
+    assert!(
+        e.contains("velocity has 1999 entries for 2000 spheres"),
+        "{e}"
+    );
+    let e = damaged(&|v| {
+        let partner = field(field(v, "neighbors"), "partner");
+        partner.as_array_mut().unwrap()[0] = ciborium::Value::Integer(5000.into());
+    });
+    println!("{e}");
+    assert!(e.contains("contact list names a sphere beyond 2000"), "{e}");
+}
+
+/// The entry `name` of a CBOR map.
+fn field<'a>(v: &'a mut ciborium::Value, name: &str) -> &'a mut ciborium::Value {
+    let map = v.as_map_mut().expect("a map");
+    let entry = map.iter_mut().find(|(k, _)| k.as_text() == Some(name));
+    &mut entry.expect(name).1
 }

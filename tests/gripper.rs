@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use sim_core::continuum::{counterpressure, holding_force, CRITICAL_FRICTION};
 use sim_core::grip::{Fidelity, Phase};
+use sim_core::scene::settled_file::{self, SettledOrigin};
 use sim_core::scene::GripperSpec;
 
 fn scene(name: &str) -> GripperSpec {
@@ -562,4 +563,99 @@ fn mass_scaling_lengthens_the_step_at_the_default_fraction() {
     assert_eq!(plain, 0.1 * plain_critical);
     assert_eq!(scaled, 0.1 * scaled_critical);
     assert!(ratio >= 10f64.powf(0.4) - 1e-9 && ratio <= 10f64.sqrt() + 1e-9);
+}
+
+/// The settled fill kept on disk (`jamgrip grip --settled`, `gripper_sim`'s `packing_dir`) grips
+/// as the fill settled in place, to the last bit, on 1 and 2 threads: the whole result (forces,
+/// signal, phases, steps, diagnostics) is equal. The faster protocol, which differs in the
+/// process only, shares the file and grips from it as it does after its own settling; another
+/// grain modulus or thread count is refused naming the field; a damaged file is refused.
+#[test]
+fn a_settled_fill_read_from_its_file_grips_bit_for_bit_as_one_settled_in_place() {
+    let spec = scene("gripper_eps_cup.yaml").at_fidelity(Fidelity::Coarse);
+    let fast = scene("gripper_eps_cup_fast.yaml").at_fidelity(Fidelity::Coarse);
+    let packing = spec.pack().unwrap();
+    let dir = std::env::temp_dir().join(format!("jamgrip-settled-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let quiet = &mut |_: f64, _: Phase| {};
+    for threads in [1, 2] {
+        let in_place = spec.run(&packing, threads, quiet).unwrap();
+        let path = dir.join(settled_file::file_name(&spec, threads));
+        let (fill, origin) =
+            settled_file::load_or_settle(&spec, threads, &path, &mut || Ok(packing.clone()), quiet)
+                .unwrap();
+        assert_eq!(origin, SettledOrigin::Written);
+        let written = spec.run_process(spec.rig_from_settled(fill).unwrap(), quiet);
+        let (fill, origin) = settled_file::load_or_settle(
+            &spec,
+            threads,
+            &path,
+            &mut || panic!("a settled fill on disk needs no packing"),
+            quiet,
+        )
+        .unwrap();
+        assert_eq!(origin, SettledOrigin::Read);
+        let read = spec.run_process(spec.rig_from_settled(fill).unwrap(), quiet);
+        println!(
+            "{threads} thread(s): peak immersion {:.6} N; holding {:.9} N in place, {:.9} N from \
+             the file ({} bytes); {} steps, {} signal samples",
+            in_place.peak_immersion_force(),
+            in_place.holding_force,
+            read.holding_force,
+            std::fs::metadata(&path).unwrap().len(),
+            read.steps,
+            read.signal.len()
+        );
+        assert!(in_place.peak_immersion_force() > 1.0 && in_place.failure.is_none());
+        assert_eq!(format!("{written:?}"), format!("{in_place:?}"));
+        assert_eq!(format!("{read:?}"), format!("{in_place:?}"));
+    }
+    // The faster protocol shares the key, and from the cup scene's file grips as after its own
+    // settling.
+    assert_eq!(settled_file::key(&spec, 1), settled_file::key(&fast, 1));
+    let path = dir.join(settled_file::file_name(&spec, 1));
+    assert_eq!(dir.join(settled_file::file_name(&fast, 1)), path);
+    let fast_in_place = fast.run(&packing, 1, quiet).unwrap();
+    let fill = settled_file::read(&path, &settled_file::key(&fast, 1)).unwrap();
+    let fast_read = fast.run_process(fast.rig_from_settled(fill).unwrap(), quiet);
+    println!(
+        "fast protocol: {:.9} N in place, {:.9} N from the cup scene's file",
+        fast_in_place.holding_force, fast_read.holding_force
+    );
+    assert_eq!(format!("{fast_read:?}"), format!("{fast_in_place:?}"));
+    // Another scene up to the settling, or another thread count: refused, naming the field.
+    let mut stiffer = spec.clone();
+    stiffer.grain.youngs_modulus *= 2.0;
+    assert_ne!(
+        settled_file::file_name(&stiffer, 1),
+        settled_file::file_name(&spec, 1)
+    );
+    let e = settled_file::read(&path, &settled_file::key(&stiffer, 1))
+        .err()
+        .expect("refused")
+        .to_string();
+    println!("{e}");
+    assert!(
+        e.contains("`grain.youngs_modulus: 10000000.0`")
+            && e.contains("`grain.youngs_modulus: 20000000.0`"),
+        "{e}"
+    );
+    let e = settled_file::read(&path, &settled_file::key(&spec, 2))
+        .err()
+        .expect("refused")
+        .to_string();
+    println!("{e}");
+    assert!(
+        e.contains("`threads: 1`") && e.contains("`threads: 2`"),
+        "{e}"
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let e = settled_file::read(&path, &settled_file::key(&spec, 1))
+        .err()
+        .expect("refused")
+        .to_string();
+    println!("{e}");
+    assert!(e.contains("not a `jamgrip settled gripper v1` file"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use sim_core::grip::{AnalyticGripper, Fidelity};
-use sim_core::scene::packing_file;
+use sim_core::scene::{packing_file, settled_file};
 use sim_core::scene::{GripperRig, GripperSpec};
 
 use crate::markers::SceneView;
@@ -99,9 +99,12 @@ pub enum Plant {
 
 impl Plant {
     /// Builds the plant of `spec` at `fidelity` (packing and settling at the DEM levels: seconds
-    /// to minutes). With `packing_dir`, the DEM levels read their fill from the packing file
-    /// of `jamgrip` ([`packing_file::file_name`]) there, or pack and write it; the second value
-    /// then says which (`packing read from <path>` or `packing written to <path>`).
+    /// to minutes). With `packing_dir`, the DEM levels start from the settled fill kept there
+    /// ([`settled_file::file_name`], the files of `jamgrip grip --settled`), or settle the fill
+    /// of the packing file there ([`packing_file::file_name`], the files of `jamgrip grip
+    /// --packing`; packed and written if missing) and keep it; the second value then says
+    /// which (`packing read from <path>; settled fill written to <path>`, or `settled fill
+    /// read from <path>`).
     pub fn build(
         spec: &GripperSpec,
         fidelity: Fidelity,
@@ -130,22 +133,48 @@ impl Plant {
             }
             level => {
                 let spec = spec.at_fidelity(level);
-                let (packing, note) = match packing_dir {
+                let (mut rig, note) = match packing_dir {
                     Some(dir) => {
                         std::fs::create_dir_all(dir).map_err(|e| {
                             format!("packing_dir: cannot create {}: {e}", dir.display())
                         })?;
-                        let path = dir.join(packing_file::file_name(&spec));
-                        let (packing, origin) = packing_file::load_or_pack(&spec, &path)
-                            .map_err(|e| format!("packing_dir: {e}"))?;
-                        let note = format!("packing {} {}", origin.preposition(), path.display());
-                        (packing, Some(note))
+                        let packing_path = dir.join(packing_file::file_name(&spec));
+                        let settled_path = dir.join(settled_file::file_name(&spec, threads));
+                        let mut packing_note = None;
+                        let mut pack = || {
+                            let (packing, origin) =
+                                packing_file::load_or_pack(&spec, &packing_path)?;
+                            packing_note = Some(format!(
+                                "packing {} {}; ",
+                                origin.preposition(),
+                                packing_path.display()
+                            ));
+                            Ok(packing)
+                        };
+                        let (fill, origin) = settled_file::load_or_settle(
+                            &spec,
+                            threads,
+                            &settled_path,
+                            &mut pack,
+                            &mut |_, _| {},
+                        )
+                        .map_err(|e| format!("packing_dir: {e}"))?;
+                        let note = format!(
+                            "{}{}",
+                            packing_note.unwrap_or_default(),
+                            origin.describe(&settled_path)
+                        );
+                        let rig = spec.rig_from_settled(fill).map_err(|e| e.to_string())?;
+                        (rig, Some(note))
                     }
-                    None => (spec.pack().map_err(|e| e.to_string())?, None),
+                    None => {
+                        let packing = spec.pack().map_err(|e| e.to_string())?;
+                        let rig = spec
+                            .rig(&packing, threads, &mut |_, _| {})
+                            .map_err(|e| e.to_string())?;
+                        (rig, None)
+                    }
                 };
-                let mut rig = spec
-                    .rig(&packing, threads, &mut |_, _| {})
-                    .map_err(|e| e.to_string())?;
                 if let Some(f) = rig.failure.take() {
                     return Err(format!("settling failed: {f}"));
                 }

@@ -8,14 +8,17 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 
-from conftest import NODES, REPO, spin_for, wait_for_nodes
+from std_srvs.srv import Trigger
+
+from conftest import NODES, REPO, call, get_client, spin_for, wait_for_nodes
 from test_nodes import holding_force, jamgrip_grip_output, jamgrip_grip_value, level, run_cycle
 
 
 def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite, tmp_path):
     # The DEM fidelity behind the same nodes: the glass scene at `coarse`, unthrottled. The
-    # plant packs into `packing_dir`; sim_core's own grip, the reference, then reads that file
-    # (`jamgrip grip --packing`): the node and jamgrip share their packing files.
+    # plant packs and settles into `packing_dir`; sim_core's own grip, the reference, then
+    # reads the packing file (`jamgrip grip --packing`) and the settled fill (`--settled`):
+    # the node and jamgrip share their files. A second reset starts from the settled fill.
     packs = tmp_path / "packs"  # created by gripper_sim
     start_suite(ns="/coarse", remaps=["/clock:=/coarse/clock"],
                 params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
@@ -28,13 +31,33 @@ def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite, tmp_
     node_force = holding_force(r)
     files = sorted(packs.iterdir())
     print("gripper_sim wrote", [f.name for f in files])
-    assert len(files) == 1 and files[0].name.startswith("packing_seed1_")
-    written = files[0].read_bytes()
-    out = jamgrip_grip_output("coarse", os.path.join(REPO, "params", "gripper_glass.yaml"),
-                              "--packing", str(files[0]))
-    assert f"packing: read from {files[0]}" in out
-    assert files[0].read_bytes() == written
+    assert len(files) == 2, files
+    packing, settled = files
+    assert packing.name.startswith("packing_seed1_")
+    # gripper_sim runs the coarse level on 1 thread, and the thread count is in the key.
+    assert settled.name.startswith("settled_seed1_") and settled.name.endswith("_threads1.cbor")
+    written = {f: f.read_bytes() for f in files}
+    scene = os.path.join(REPO, "params", "gripper_glass.yaml")
+    out = jamgrip_grip_output("coarse", scene, "--packing", str(packing))
+    assert f"packing: read from {packing}" in out
     reference = float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
+    # From the node's settled fill, sim_core's cycle is its own from the packing to the last
+    # printed digit (the wall times aside). Given the directory, jamgrip finds the file under
+    # the name gripper_sim gave it.
+    settling = jamgrip_grip_output("coarse", scene, "--threads", "1", "--packing", str(packing))
+    resumed = jamgrip_grip_output("coarse", scene, "--threads", "1", "--settled", str(packs))
+    assert f"settled: settled fill read from {settled}" in resumed
+    physics = lambda text: [l for l in text.splitlines()
+                            if "wall_time" not in l and "real_time" not in l and ": " in l
+                            and not l.startswith(("packing:", "settled:"))]
+    assert physics(resumed) == physics(settling), (settling, resumed)
+    print(f"jamgrip from the node's settled fill: {len(physics(resumed))} output lines identical")
+    reset = get_client(ros, Trigger, "/coarse/sim/reset")
+    t = time.time()
+    r = call(ros, reset, Trigger.Request(), timeout=120.0)
+    print(f"sim/reset in {time.time() - t:.2f} s: {r.message}")
+    assert r.success and f"settled fill read from {settled}" in r.message, r.message
+    assert {f: f.read_bytes() for f in sorted(packs.iterdir())} == written
     # 2 % of the reference, or the force estimator's contact threshold (0.05 N) when the
     # reference is below it (the DEM holds nothing here: issue 4).
     tol = max(0.02 * abs(reference), 0.05)

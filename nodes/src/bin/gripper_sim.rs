@@ -102,7 +102,7 @@ fn specs() -> Vec<ParamSpec> {
         ),
         ParamSpec::optional_string(
             "packing_dir",
-            "Directory of packing files (jamgrip's, named by seed, radii, membrane level and fill): the DEM fidelities read their fill from it, or pack and write it there (a full-fidelity packing takes minutes); created if missing; empty: pack at every reset; applied at sim/reset",
+            "Directory of packing files and settled fills (jamgrip grip's --packing and --settled files): the DEM fidelities start from the settled fill kept there for the scene and thread count, else settle the packing kept there (packed and written if missing) and keep the settled fill (at full fidelity packing takes minutes, settling 1.5-4.5 minutes); created if missing; empty: pack and settle at every reset; applied at sim/reset",
         ),
     ]
 }
@@ -290,8 +290,8 @@ async fn run() -> Result<(), NodeError> {
                 s.building = false;
                 match built {
                     Ok((plant, fidelity, scene, packing)) => {
-                        if let Some(p) = packing {
-                            node.log(LogLevel::Info, &p);
+                        if let Some(p) = &packing {
+                            node.log(LogLevel::Info, p);
                         }
                         let had = s.failure.take();
                         inputs.send_modify(|(stage, pressure)| {
@@ -306,8 +306,9 @@ async fn run() -> Result<(), NodeError> {
                         s.scene = scene.clone();
                         s.diagnostics_due = true;
                         let msg = format!(
-                            "reset: scene {scene} at fidelity {}{}",
+                            "reset: scene {scene} at fidelity {}{}{}",
                             fidelity.name(),
+                            packing.map(|p| format!("; {p}")).unwrap_or_default(),
                             had.map(|f| format!(" (cleared failure: {f})"))
                                 .unwrap_or_default()
                         );

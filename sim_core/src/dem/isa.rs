@@ -13,7 +13,7 @@
 use std::fmt;
 
 /// Which instruction sets the hot loops may use (a setting; the state does not depend on it).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub enum VectorInstructions {
     /// The best set this CPU has: AVX-512, AVX2 or the baseline.
     #[default]

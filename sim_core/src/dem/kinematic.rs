@@ -4,9 +4,10 @@
 
 use super::material::MaterialId;
 use super::Vec3;
+use serde::{Deserialize, Serialize};
 
 /// A rigid sphere moved kinematically: `center += velocity dt` each step; no rotation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct KinematicSphere {
     /// Centre, m.
     pub center: Vec3,
@@ -28,7 +29,7 @@ pub struct KinematicSphere {
 pub const LOAD_BANDS: usize = 18;
 
 /// The contact load measured on a kinematic sphere in the last force evaluation.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct SphereLoad {
     /// Total contact force on the sphere, N.
     pub force: Vec3,

@@ -28,7 +28,7 @@ pub struct MaterialSpec {
 }
 
 /// A validated material. Construct with [`MaterialSpec::validate`].
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Material {
     /// Young's modulus E, Pa.
     pub youngs_modulus: f64,
@@ -136,7 +136,7 @@ pub enum ContactVariant {
 /// With `s = sqrt(R* delta)` the law uses (Di Renzo & Di Maio 2004; LIGGGHTS `hertz`):
 /// `k_n = 4/3 E* s`, `k_t = 8 G* s`, `gamma_n = normal_damping * sqrt(s m*)`,
 /// `gamma_t = tangential_damping * sqrt(s m*)`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PairConstants {
     /// Effective Young's modulus E* = 1 / ((1-nu1^2)/E1 + (1-nu2^2)/E2), Pa.
     pub effective_youngs: f64,
@@ -222,7 +222,7 @@ pub fn calibrated_damping_ratio(e: f64) -> f64 {
 }
 
 /// Precomputed [`PairConstants`] for every ordered pair of materials.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ContactTable {
     materials: Vec<Material>,
     pairs: Vec<PairConstants>,

@@ -27,4 +27,4 @@ pub use material::{
 pub use particles::Particles;
 pub use timestep::TimeStepLimits;
 pub use walls::PlaneWall;
-pub use world::{DemSettings, DemWorld, Diagnostics, OverlapEvent, OverlapPolicy};
+pub use world::{DemSettings, DemWorld, Diagnostics, OverlapEvent, OverlapPolicy, WorldSnapshot};

@@ -23,6 +23,7 @@
 //! forces of the touching pairs in partner order either way, so the state does not depend on
 //! either skin (only on the thread split, through the overflow order).
 
+use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
 use super::parallel::Team;
@@ -30,7 +31,7 @@ use super::Vec3;
 
 /// Two-level half neighbour list: the candidate pairs of a cell search, and the contact list
 /// filtered from them, with per-pair contact history.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct NeighborList {
     /// Skin of the candidate list (the cell search), m.
     pub skin: f64,
@@ -54,13 +55,21 @@ pub struct NeighborList {
     pub builds: u64,
     /// Number of cell searches (candidate-list builds) so far.
     pub searches: u64,
-    // Scratch reused by every build (no allocation in steady state).
+    // Scratch reused by every build (no allocation in steady state; each build fills it before
+    // reading it, so a snapshot leaves it out).
+    #[serde(skip)]
     old_start: Vec<u32>,
+    #[serde(skip)]
     old_partner: Vec<u32>,
+    #[serde(skip)]
     old_history: Vec<Vec3>,
+    #[serde(skip)]
     old_touching: Vec<u8>,
+    #[serde(skip)]
     cell_of: Vec<u32>,
+    #[serde(skip)]
     cell_start: Vec<u32>,
+    #[serde(skip)]
     cell_items: Vec<u32>,
 }
 
@@ -69,6 +78,34 @@ pub struct NeighborList {
 const MAX_CELLS_PER_SPHERE: usize = 8;
 
 impl NeighborList {
+    /// Checks that the rows of both lists fit `n` spheres (a restored snapshot's lists).
+    pub(crate) fn check(&self, n: usize) -> Result<(), String> {
+        for (name, start, partner) in [
+            ("contact", &self.start, &self.partner),
+            ("candidate", &self.candidate_start, &self.candidate_partner),
+        ] {
+            if start.len() != n + 1 {
+                return Err(format!(
+                    "{name} list has {} row starts for {n} spheres",
+                    start.len()
+                ));
+            }
+            if start[0] != 0
+                || start.windows(2).any(|w| w[0] > w[1])
+                || start[n] as usize != partner.len()
+            {
+                return Err(format!("{name} list rows do not cover its partners"));
+            }
+            if partner.iter().any(|&j| j as usize >= n) {
+                return Err(format!("{name} list names a sphere beyond {n}"));
+            }
+        }
+        if self.history.len() != self.partner.len() || self.touching.len() != self.partner.len() {
+            return Err("contact histories do not match the contact list".into());
+        }
+        Ok(())
+    }
+
     /// An empty one-level list with the given skin (m): the contact skin equals the skin.
     pub fn new(skin: f64) -> Self {
         Self::two_level(skin, skin)

@@ -2,9 +2,10 @@
 
 use super::material::MaterialId;
 use super::Vec3;
+use serde::{Deserialize, Serialize};
 
 /// The sphere population. All arrays have the same length.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct Particles {
     /// Centre positions, m.
     pub position: Vec<Vec3>,

@@ -4,6 +4,7 @@
 //! from the materials and sizes of a scene, never guessed.
 
 use super::material::{ContactTable, MaterialId};
+use serde::{Deserialize, Serialize};
 
 /// Default time step as a fraction of the critical step (the usual 10-20 % Rayleigh rule, at its
 /// cautious end; at this fraction a Hertz impact at the characteristic speed spans >= 20 steps).
@@ -50,7 +51,7 @@ pub fn hertz_contact_time(
 }
 
 /// The two limits of a scene and the critical step, s.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TimeStepLimits {
     /// Smallest Rayleigh time over the spheres present, s.
     pub rayleigh: f64,

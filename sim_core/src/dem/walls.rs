@@ -2,9 +2,10 @@
 
 use super::material::MaterialId;
 use super::Vec3;
+use serde::{Deserialize, Serialize};
 
 /// A plane through `point` with unit `normal` pointing into the region the spheres occupy.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PlaneWall {
     /// A point on the plane, m.
     pub point: Vec3,

@@ -2,6 +2,7 @@
 
 mod boundaries;
 
+use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
 use boundaries::{Boundaries, SphereView};
@@ -21,7 +22,7 @@ use crate::membrane::{Membrane, SelfIntersection};
 
 /// What the world does when an overlap exceeds [`DemSettings::max_overlap_ratio`] or a membrane
 /// crosses itself (the two invalid-regime detections).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum OverlapPolicy {
     /// Record the first event in [`Diagnostics::invalid_overlap`] (or
     /// [`Diagnostics::self_intersection`]) and go on (the run is flagged).
@@ -32,7 +33,7 @@ pub enum OverlapPolicy {
 }
 
 /// Settings of a DEM world (plain data; validated by [`DemWorld::new`]).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DemSettings {
     /// Time step, s. `None` takes the default step (a fraction of the critical step).
     pub time_step: Option<f64>,
@@ -105,7 +106,7 @@ impl Default for DemSettings {
 }
 
 /// An overlap beyond the valid range of the contact law.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct OverlapEvent {
     /// Step at which it was seen.
     pub step: u64,
@@ -116,7 +117,7 @@ pub struct OverlapEvent {
 }
 
 /// What the last step measured, and the first invalid-regime event.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Diagnostics {
     /// Sphere-sphere contacts (overlap > 0) in the last force evaluation.
     pub contacts: usize,
@@ -1037,6 +1038,179 @@ impl DemWorld {
                 .map(|o| o.capacity() * std::mem::size_of::<(u32, Vec3, Vec3)>())
                 .sum::<usize>()
             + self.boundaries.heap_bytes()
+    }
+
+    /// The world's whole state as plain data, to be stepped on later by
+    /// [`DemWorld::from_snapshot`] (the settled gripper of [`crate::scene::settled_file`]).
+    /// Refused for a world that has failed.
+    pub fn snapshot(&self) -> Result<WorldSnapshot, SimError> {
+        if let Some(e) = &self.failed {
+            return Err(SimError::AlreadyFailed(Box::new(e.clone())));
+        }
+        Ok(WorldSnapshot {
+            particles: self.particles.clone(),
+            walls: self.walls.clone(),
+            wall_history: self.wall_history.clone(),
+            wall_touching: self.wall_touching.clone(),
+            wall_near: self.wall_near.clone(),
+            neighbors: self.neighbors.clone(),
+            table: self.table.clone(),
+            settings: self.settings.clone(),
+            dt: self.dt,
+            limits: self.limits,
+            step: self.step,
+            time: self.time,
+            chunk_rows: self.chunk_rows.clone(),
+            overflow: self.overflow.clone(),
+            displacement_bound: self.displacement_bound,
+            search_displacement_bound: self.search_displacement_bound,
+            synchronized: self.synchronized,
+            diagnostics: self.diagnostics,
+            initial_energy: self.initial_energy,
+            energy_checked_at: self.energy_checked_at,
+            boundaries: self.boundaries.clone(),
+        })
+    }
+
+    /// The world of a [`DemWorld::snapshot`]: it steps on bit for bit as the world the
+    /// snapshot was taken of would have (same thread count: the settings carry it; the
+    /// instruction set is chosen again and does not change results). The arrays are checked
+    /// against each other first, so a damaged snapshot is an error, not a panic later.
+    pub fn from_snapshot(s: WorldSnapshot) -> Result<Self, ConfigError> {
+        s.check()
+            .map_err(|e| ConfigError::InvalidInitialState(format!("snapshot: {e}")))?;
+        let team = Team::new(s.settings.threads).map_err(|e| ConfigError::ThreadPool {
+            threads: s.settings.threads,
+            message: e.to_string(),
+        })?;
+        Ok(DemWorld {
+            particles: s.particles,
+            walls: s.walls,
+            wall_history: s.wall_history,
+            wall_touching: s.wall_touching,
+            wall_near: s.wall_near,
+            neighbors: s.neighbors,
+            table: s.table,
+            dt: s.dt,
+            limits: s.limits,
+            step: s.step,
+            time: s.time,
+            chunk_rows: s.chunk_rows,
+            overflow: s.overflow,
+            displacement_bound: s.displacement_bound,
+            search_displacement_bound: s.search_displacement_bound,
+            synchronized: s.synchronized,
+            team,
+            isa: Isa::resolve(s.settings.vector_instructions),
+            diagnostics: s.diagnostics,
+            failed: None,
+            initial_energy: s.initial_energy,
+            energy_checked_at: s.energy_checked_at,
+            state_bad: false,
+            vertex_bad: None,
+            boundaries: s.boundaries,
+            settings: s.settings,
+        })
+    }
+}
+
+/// The state of a [`DemWorld`] as plain data ([`DemWorld::snapshot`]): everything it steps
+/// from, contact histories, neighbour lists and thread chunks included. Not in it: the thread
+/// team and the instruction set, which are set up again from the settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct WorldSnapshot {
+    particles: Particles,
+    walls: Vec<PlaneWall>,
+    wall_history: Vec<Vec3>,
+    wall_touching: Vec<u32>,
+    wall_near: Vec<u32>,
+    neighbors: NeighborList,
+    table: ContactTable,
+    settings: DemSettings,
+    dt: f64,
+    limits: TimeStepLimits,
+    step: u64,
+    time: f64,
+    chunk_rows: Vec<Range<usize>>,
+    overflow: Vec<Overflow>,
+    displacement_bound: f64,
+    search_displacement_bound: f64,
+    synchronized: bool,
+    diagnostics: Diagnostics,
+    initial_energy: f64,
+    energy_checked_at: u64,
+    boundaries: Boundaries,
+}
+
+impl WorldSnapshot {
+    /// Number of spheres.
+    pub fn particle_count(&self) -> usize {
+        self.particles.len()
+    }
+
+    /// Steps taken when the snapshot was taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Checks that the arrays fit each other (lengths and indices), so stepping cannot index
+    /// out of bounds.
+    fn check(&self) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.len();
+        let lengths = [
+            ("velocity", p.velocity.len()),
+            ("angular_velocity", p.angular_velocity.len()),
+            ("radius", p.radius.len()),
+            ("mass", p.mass.len()),
+            ("inv_mass", p.inv_mass.len()),
+            ("inv_inertia", p.inv_inertia.len()),
+            ("material", p.material.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+            ("id", p.id.len()),
+            ("wall_touching", self.wall_touching.len()),
+            ("wall_near", self.wall_near.len()),
+        ];
+        for (name, len) in lengths {
+            if len != n {
+                return Err(format!("{name} has {len} entries for {n} spheres"));
+            }
+        }
+        if self.wall_history.len() != n * self.walls.len() {
+            return Err(format!(
+                "wall_history has {} entries for {n} spheres and {} walls",
+                self.wall_history.len(),
+                self.walls.len()
+            ));
+        }
+        if let Some(&m) = p.material.iter().find(|&&m| m as usize >= self.table.len()) {
+            return Err(format!(
+                "material {m} is not in the table of {}",
+                self.table.len()
+            ));
+        }
+        self.neighbors.check(n)?;
+        let mut next = 0;
+        for r in &self.chunk_rows {
+            if r.start != next || r.end < r.start || r.end > n {
+                return Err(format!(
+                    "thread chunk {r:?} does not follow {next} within {n}"
+                ));
+            }
+            next = r.end;
+        }
+        if !self.chunk_rows.is_empty() && next != n {
+            return Err(format!("thread chunks end at {next}, not at {n}"));
+        }
+        if self.chunk_rows.len() > self.overflow.len() {
+            return Err(format!(
+                "{} thread chunks but {} overflow lists",
+                self.chunk_rows.len(),
+                self.overflow.len()
+            ));
+        }
+        self.boundaries.check(n, self.table.len())
     }
 }
 

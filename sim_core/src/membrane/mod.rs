@@ -89,7 +89,7 @@ pub fn lattice_spring_constant(thickness: f64, youngs_modulus: f64) -> f64 {
 }
 
 /// One distance spring.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct Spring {
     /// Vertex indices.
     pub vertices: [u32; 2],
@@ -100,7 +100,7 @@ pub struct Spring {
 }
 
 /// A vertex crossing a triangle of its own membrane.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SelfIntersection {
     /// Index of the membrane in the world.
     pub membrane: usize,
@@ -114,7 +114,7 @@ pub struct SelfIntersection {
 
 /// A vertex-triangle pair tracked for self-intersection: the side (+1/-1) the vertex was on
 /// when its projection last fell inside the triangle (0: not yet seen inside).
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub(crate) struct TrackedPair {
     pub vertex: u32,
     pub triangle: u32,
@@ -122,7 +122,7 @@ pub(crate) struct TrackedPair {
 }
 
 /// A membrane: mass points, springs, hinges, triangles.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Membrane {
     /// Vertex positions, m.
     pub(crate) position: Vec<Vec3>,
@@ -592,6 +592,46 @@ impl Membrane {
     /// The smallest vertex mass, kg.
     pub fn min_vertex_mass(&self) -> f64 {
         self.mass.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// Checks that the arrays fit each other and every index names a vertex or triangle there
+    /// (a restored snapshot's membrane).
+    pub(crate) fn check(&self) -> Result<(), String> {
+        let nv = self.position.len();
+        let nt = self.triangles.len();
+        for (name, len) in [
+            ("velocity", self.velocity.len()),
+            ("force", self.force.len()),
+            ("mass", self.mass.len()),
+            ("inv_mass", self.inv_mass.len()),
+            ("vertex_triangles", self.vertex_triangles.len()),
+        ] {
+            if len != nv {
+                return Err(format!(
+                    "membrane {name} has {len} entries for {nv} vertices"
+                ));
+            }
+        }
+        let vertex = |v: u32| (v as usize) < nv;
+        if !self.triangles.iter().flatten().copied().all(vertex)
+            || !self.springs.iter().flat_map(|s| s.vertices).all(vertex)
+            || !self.hinges.iter().flatten().copied().all(vertex)
+            || !self
+                .tracked
+                .iter()
+                .all(|p| vertex(p.vertex) && (p.triangle as usize) < nt)
+            || !self
+                .vertex_triangles
+                .iter()
+                .flatten()
+                .all(|&t| (t as usize) < nt)
+        {
+            return Err("membrane names a vertex or triangle it does not have".into());
+        }
+        if self.hinge_rest.len() != self.hinges.len() || self.sealed.len() > nt {
+            return Err("membrane hinge or seal arrays do not fit its mesh".into());
+        }
+        Ok(())
     }
 
     /// Checks the vertex-triangle pairs for a change of side (the paper's self-intersection

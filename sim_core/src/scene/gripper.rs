@@ -501,15 +501,22 @@ impl GripperSpec {
         threads: usize,
         progress: &mut dyn FnMut(f64, Phase),
     ) -> Result<GripperRig, GripperError> {
+        let settled = self.settle_fill(packing, threads, progress)?;
+        self.rig_from_settled(settled)
+    }
+
+    /// The first part of [`GripperSpec::rig`]: the fill consolidated and settled in its bag,
+    /// the object parked far below. It depends on the scene up to the settling only (see
+    /// [`crate::scene::settled_file::key`]), so it can be kept and reused. A failure while
+    /// settling is kept in [`SettledFill::failure`].
+    pub fn settle_fill(
+        &self,
+        packing: &Packing,
+        threads: usize,
+        progress: &mut dyn FnMut(f64, Phase),
+    ) -> Result<SettledFill, GripperError> {
         self.validate()?;
-        let grain = self.grain.validate("gripper.grain")?;
-        let membrane_material = self.membrane_material()?;
-        let object_material = self.object.validate("gripper.object")?;
-        let table = ContactTable::new(
-            vec![grain, membrane_material, object_material],
-            &self.pair_overrides(),
-            ContactVariant::default(),
-        );
+        let (table, [grain, _, _]) = self.jammed_table()?;
         let mut particles = Particles::default();
         for x in &packing.positions {
             particles.push(*x, self.particle_radius, grain.density, GRAIN);
@@ -580,6 +587,46 @@ impl GripperSpec {
         }
         let mut bag = world.membranes()[0].clone();
         bag.velocity.fill(Vec3::zeros());
+        let mut world =
+            DemWorld::with_boundaries(particles, vec![], vec![bag], vec![object], table, settings)?;
+        self.apply_step_fraction(&mut world)?;
+        if failure.is_none() {
+            failure = self.settle(&mut world, 0.0, progress).err();
+        }
+        Ok(SettledFill {
+            world,
+            consolidation_steps,
+            failure,
+        })
+    }
+
+    /// The scene's contact table (the grains with their friction), and its three materials:
+    /// grain, membrane, object.
+    fn jammed_table(&self) -> Result<(ContactTable, [crate::dem::Material; 3]), GripperError> {
+        let materials = [
+            self.grain.validate("gripper.grain")?,
+            self.membrane_material()?,
+            self.object.validate("gripper.object")?,
+        ];
+        let table = ContactTable::new(
+            materials.to_vec(),
+            &self.pair_overrides(),
+            ContactVariant::default(),
+        );
+        Ok((table, materials))
+    }
+
+    /// The second part of [`GripperSpec::rig`]: from the settled fill (of this spec, or of one
+    /// with the same [`crate::scene::settled_file::key`]), the membrane's rest state
+    /// (`membrane_slack`), the mass scaling of the process, and the object placed
+    /// `approach_gap` below the bag.
+    pub fn rig_from_settled(&self, settled: SettledFill) -> Result<GripperRig, GripperError> {
+        let SettledFill {
+            mut world,
+            consolidation_steps,
+            failure,
+        } = settled;
+        let (jammed, [grain, membrane_material, object_material]) = self.jammed_table()?;
         let fluidized = self.fluidized_friction.map(|mu| {
             ContactTable::new(
                 vec![
@@ -594,13 +641,6 @@ impl GripperSpec {
                 ContactVariant::default(),
             )
         });
-        let jammed = table.clone();
-        let mut world =
-            DemWorld::with_boundaries(particles, vec![], vec![bag], vec![object], table, settings)?;
-        self.apply_step_fraction(&mut world)?;
-        if failure.is_none() {
-            failure = self.settle(&mut world, 0.0, progress).err();
-        }
         let settled_membrane_strain = world.membranes()[0].mean_strain();
         if let Some(slack) = self.membrane_slack {
             world.relax_membrane_springs(0, slack)?;
@@ -814,6 +854,18 @@ pub fn wrap_angle_deg(vertices: &[Vec3], center: Vec3, radius: f64) -> f64 {
 
 /// Vertices closer than this times the object radius to its centre count as wrapping it.
 const WRAP_REACH: f64 = 1.05;
+
+/// The fill consolidated and settled in its bag ([`GripperSpec::settle_fill`]): what
+/// [`GripperSpec::rig_from_settled`] makes a rig of, and what
+/// [`crate::scene::settled_file`] keeps on disk.
+pub struct SettledFill {
+    /// The settled world (its clock and step count start at the second settling).
+    pub world: DemWorld,
+    /// Steps of the consolidation, which ran in a world of its own before `world`.
+    pub consolidation_steps: u64,
+    /// A failure of the settling (the fill must not be gripped then).
+    pub failure: Option<String>,
+}
 
 /// The DEM gripper ready to grip ([`GripperSpec::rig`]), driven from outside one control period
 /// at a time: by [`GripperSpec::run`]'s grip process, or by the `gripper_sim` node following the

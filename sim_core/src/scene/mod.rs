@@ -10,6 +10,7 @@ pub mod gripper;
 pub mod hollow_sphere;
 pub mod packing;
 pub mod packing_file;
+pub mod settled_file;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -17,7 +18,7 @@ use std::path::Path;
 use crate::error::ConfigError;
 
 pub use box_scene::{BoxScene, BoxSceneSpec};
-pub use gripper::{GripperError, GripperRig, GripperSpec, RigLoad};
+pub use gripper::{GripperError, GripperRig, GripperSpec, RigLoad, SettledFill};
 pub use hollow_sphere::{HollowSphereResult, HollowSphereSpec};
 pub use packing::{pack_shell, Packing, PackingError, ShellPackingSpec};
 pub use packing_file::{PackingFileError, PackingOrigin};

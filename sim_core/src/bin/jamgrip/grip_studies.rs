@@ -16,7 +16,7 @@ use plotters::prelude::*;
 
 use sim_core::dem::{SphereLoad, LOAD_BANDS};
 use sim_core::grip::{Fidelity, GripResult, Phase};
-use sim_core::scene::packing_file;
+use sim_core::scene::{packing_file, settled_file};
 use sim_core::scene::{GripperSpec, Packing};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
@@ -196,6 +196,21 @@ pub fn run_cycle_from(
     label: &str,
     packing: Option<&Packing>,
 ) -> Result<(GripResult, Wall), Box<dyn std::error::Error>> {
+    run_cycle_with(spec, fidelity, threads, label, packing, None, None)
+}
+
+/// [`run_cycle_from`], with the packing read from or written to `packing_file` when it is not
+/// given, and the settled fill read from or written to `settled_file`
+/// ([`settled_file::load_or_settle`]; the packing is then needed only to settle anew).
+pub fn run_cycle_with(
+    spec: &GripperSpec,
+    fidelity: Fidelity,
+    threads: usize,
+    label: &str,
+    packing: Option<&Packing>,
+    packing_file: Option<&Path>,
+    settled: Option<&Path>,
+) -> Result<(GripResult, Wall), Box<dyn std::error::Error>> {
     if fidelity == Fidelity::Analytic {
         let t0 = Instant::now();
         let r = spec.grip(fidelity, threads, &mut |_, _| {})?;
@@ -219,16 +234,26 @@ pub fn run_cycle_from(
         + p.evacuation.max_time
         + p.pull_distance / p.pull_speed;
     let spec = spec.at_fidelity(fidelity);
-    let t0 = Instant::now();
-    let made;
-    let packing = match packing {
-        Some(p) => p,
-        None => {
-            made = spec.pack()?;
-            &made
-        }
+    let mut packed = 0.0;
+    let mut pack = || -> Result<Packing, packing_file::PackingFileError> {
+        let t0 = Instant::now();
+        let p = match (packing, packing_file) {
+            (Some(p), _) => p.clone(),
+            (None, Some(path)) => {
+                let (p, origin) = packing_file::load_or_pack(&spec, path)?;
+                println!("packing: {} {}", origin.preposition(), path.display());
+                p
+            }
+            (None, None) => spec.pack()?,
+        };
+        packed = t0.elapsed().as_secs_f64();
+        Ok(p)
     };
-    let packed = t0.elapsed().as_secs_f64();
+    // Packed before the bar when the settling needs it, so the bar measures the cycle alone.
+    let made = match settled {
+        Some(_) => None,
+        None => Some(pack()?),
+    };
     let bar = time_bar(nominal);
     let mut offset = 0.0;
     let mut last = 0.0;
@@ -242,7 +267,16 @@ pub fn run_cycle_from(
         bar.set_position(((offset + t) * 1e6) as u64);
         bar.set_message(format!("{label} {}", phase.name()));
     };
-    let rig = spec.rig(packing, threads, &mut show)?;
+    let rig = match (made, settled) {
+        (Some(packing), _) => spec.rig(&packing, threads, &mut show)?,
+        (None, Some(path)) => {
+            let (fill, origin) =
+                settled_file::load_or_settle(&spec, threads, path, &mut pack, &mut show)?;
+            println!("settled: {}", origin.describe(path));
+            spec.rig_from_settled(fill)?
+        }
+        (None, None) => unreachable!("packed above when there is no settled file"),
+    };
     let t2 = Instant::now();
     let mut r = spec.run_process(rig, &mut show);
     bar.finish_and_clear();
@@ -251,7 +285,8 @@ pub fn run_cycle_from(
         r,
         Wall {
             packing: packed,
-            cycle: t1.elapsed().as_secs_f64(),
+            // A packing made inside the settling (`settled` given, no file yet) is not cycle.
+            cycle: t1.elapsed().as_secs_f64() - if settled.is_some() { packed } else { 0.0 },
             process: t2.elapsed().as_secs_f64(),
         },
     ))
@@ -398,6 +433,7 @@ pub fn grip(
     threads: usize,
     signal: Option<&Path>,
     packing_file: Option<&Path>,
+    settled: Option<&Path>,
     profile: Option<&Path>,
 ) -> Res {
     let mut spec = GripperSpec::load(scene)?;
@@ -405,13 +441,23 @@ pub fn grip(
         spec.grain.youngs_modulus = e;
         spec.validate()?;
     }
-    let packing = match packing_file {
-        Some(path) if fidelity != Fidelity::Analytic => {
-            Some(load_or_pack_reporting(&spec.at_fidelity(fidelity), path)?)
-        }
-        _ => None,
-    };
-    let (r, wall) = run_cycle_from(&spec, fidelity, threads, fidelity.name(), packing.as_ref())?;
+    // A directory holds the settled fills under their names, as gripper_sim's packing_dir.
+    let settled = settled.map(|path| match path.is_dir() {
+        true => path.join(settled_file::file_name(
+            &spec.at_fidelity(fidelity),
+            threads,
+        )),
+        false => path.to_path_buf(),
+    });
+    let (r, wall) = run_cycle_with(
+        &spec,
+        fidelity,
+        threads,
+        fidelity.name(),
+        None,
+        packing_file,
+        settled.as_deref(),
+    )?;
     print_result(&r, wall);
     if let Some(path) = signal {
         let mut csv = String::from(

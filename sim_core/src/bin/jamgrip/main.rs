@@ -218,6 +218,15 @@ enum Command {
         /// and write it there, so runs that differ in anything else share one packing.
         #[arg(long)]
         packing: Option<PathBuf>,
+        /// Settled-gripper file: start the process from the fill settled in its bag kept there
+        /// (it must have been settled for the same scene up to the settling, and the same
+        /// --threads; the process, membrane_slack and process_mass_scale may differ), else
+        /// settle and write it there. The run is then the same to the last digit, without the
+        /// settling's minutes. The packing (--packing) is needed only to settle anew. An
+        /// existing directory holds the file under its own name (settled_seed<S>_<key
+        /// hash>_threads<T>.cbor), as gripper_sim's packing_dir does, so the two share it.
+        #[arg(long)]
+        settled: Option<PathBuf>,
         /// Write the contact profile on the object to this CSV: for every control period from
         /// the evacuation on and each 10-degree band of polar angle from its top, the normal
         /// force, pressure, z force and its friction part (the periods before the pull and at
@@ -421,6 +430,7 @@ fn main() -> ExitCode {
             threads,
             signal,
             packing,
+            settled,
             profile,
         } => gripper_level(&scene, fidelity).and_then(|f| {
             grip_studies::grip(
@@ -430,6 +440,7 @@ fn main() -> ExitCode {
                 threads,
                 signal.as_deref(),
                 packing.as_deref(),
+                settled.as_deref(),
                 profile.as_deref(),
             )
         }),

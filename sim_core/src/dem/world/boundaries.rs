@@ -22,6 +22,7 @@
 //! bounding box grown by the reach skips the exact distance (half the builds' cost in the
 //! coarse grip, README "Fidelity levels").
 
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 use super::super::hertz_mindlin::{hertz_mindlin, ContactGeometry};
@@ -43,7 +44,7 @@ use crate::membrane::{side_if_above, Membrane, TrackedPair};
 const PARALLEL_MIN_WORK: usize = 1500;
 
 /// A candidate sphere-triangle pair with its contact history.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 struct TrianglePair {
     particle: u32,
     membrane: u16,
@@ -89,7 +90,7 @@ pub(super) struct SphereView<'a> {
 }
 
 /// Membranes and kinematic spheres with their contact state.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub(super) struct Boundaries {
     pub membranes: Vec<Membrane>,
     pub objects: Vec<KinematicSphere>,
@@ -108,9 +109,12 @@ pub(super) struct Boundaries {
     pub builds: u64,
     /// Longest mesh edge at the last list build, m (infinite before the first).
     longest_edge: f64,
+    #[serde(skip)]
     scratch: Vec<Candidate>,
+    #[serde(skip)]
     slot_of: Vec<u32>,
     /// One per thread of the sphere-side contacts (see [`Boundaries::compute_forces`]).
+    #[serde(skip)]
     tasks: Vec<TaskScratch>,
 }
 
@@ -571,6 +575,67 @@ impl Boundaries {
     }
 
     /// Heap bytes of the contact state.
+    /// Checks that the contact state fits `n` spheres and `materials` materials (a restored
+    /// snapshot's boundaries).
+    pub fn check(&self, n: usize, materials: usize) -> Result<(), String> {
+        let (n_obj, n_mem) = (self.objects.len(), self.membranes.len());
+        for m in &self.membranes {
+            m.check()?;
+            if m.material as usize >= materials {
+                return Err(format!(
+                    "membrane material {} is not in the table",
+                    m.material
+                ));
+            }
+        }
+        if let Some(o) = self
+            .objects
+            .iter()
+            .find(|o| o.material as usize >= materials)
+        {
+            return Err(format!(
+                "object material {} is not in the table",
+                o.material
+            ));
+        }
+        let total: usize = self.membranes.iter().map(|m| m.triangles.len()).sum();
+        let offsets_fit = self.triangle_offset.len() == n_mem + 1
+            && self.triangle_offset.last() == Some(&total)
+            && self.membranes.iter().enumerate().all(|(k, m)| {
+                self.triangle_offset[k + 1] - self.triangle_offset[k] == m.triangles.len()
+            });
+        if !offsets_fit
+            || self.loads.len() != n_obj
+            || self.object_history.len() != n * n_obj
+            || self.object_touching.len() != n * n_obj
+            || self.object_triangle_history.len() != n_obj
+            || self.object_triangle_touching.len() != n_obj
+            || self
+                .object_triangle_history
+                .iter()
+                .any(|h| h.len() != total)
+            || self
+                .object_triangle_touching
+                .iter()
+                .any(|h| h.len() != total)
+        {
+            return Err("object contact state does not fit the spheres and triangles".into());
+        }
+        let pair_fits = |p: &TrianglePair| {
+            (p.particle as usize) < n
+                && self
+                    .membranes
+                    .get(p.membrane as usize)
+                    .is_some_and(|m| (p.triangle as usize) < m.triangles.len())
+        };
+        if !self.pairs.iter().all(pair_fits)
+            || self.pairs.windows(2).any(|w| w[0].key() > w[1].key())
+        {
+            return Err("sphere-triangle pairs do not fit the spheres and membranes".into());
+        }
+        Ok(())
+    }
+
     pub fn heap_bytes(&self) -> usize {
         self.pairs.capacity() * std::mem::size_of::<TrianglePair>()
             + self.object_history.capacity() * std::mem::size_of::<Vec3>()
