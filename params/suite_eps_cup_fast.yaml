@@ -8,13 +8,14 @@
 # its default). The grip cycle mirrors the scene's process: the object starts 1 mm below the
 # bag, goes in at 0.2 m/s to 40 mm past first contact (sim_core's first contact is 3.7 mm above
 # the start, so the stage ends at 0.0427 m), holds 0.01 s, evacuates for 0.1 s (5 pump time
-# constants), and pulls out at 0.1 m/s. Packing the 4735 grains takes minutes: with
-# packing_dir the first run packs and writes the file there, later runs read it.
+# constants), and pulls out at 0.1 m/s. Packing the 4735 grains and settling them in the bag
+# take minutes: with packing_dir the first run packs and settles and writes both files there,
+# later runs start from the settled fill (also `jamgrip grip --settled target/packs --threads 2`'s).
 gripper_sim:
   ros__parameters:
     scene: gripper_eps_cup_fast   # default_fidelity: full
     max_real_time_factor: 0.0     # the full fidelity runs at about 0.002 x real time anyway
-    packing_dir: target/packs     # jamgrip's packing files (created if missing): the first run packs, later runs read
+    packing_dir: target/packs     # jamgrip's packing and settled files (created if missing): the first run writes, later runs read
 vacuum_controller:
   ros__parameters:
     fluidize_pressure: 0.0        # Pa: the cup scene has no fluidizing inflation

@@ -250,9 +250,13 @@ pub fn run_cycle_with(
         Ok(p)
     };
     // Packed before the bar when the settling needs it, so the bar measures the cycle alone.
-    let made = match settled {
-        Some(_) => None,
-        None => Some(pack()?),
+    enum Start<'a> {
+        Packing(Packing),
+        Settled(&'a Path),
+    }
+    let start = match settled {
+        Some(path) => Start::Settled(path),
+        None => Start::Packing(pack()?),
     };
     let bar = time_bar(nominal);
     let mut offset = 0.0;
@@ -267,15 +271,14 @@ pub fn run_cycle_with(
         bar.set_position(((offset + t) * 1e6) as u64);
         bar.set_message(format!("{label} {}", phase.name()));
     };
-    let rig = match (made, settled) {
-        (Some(packing), _) => spec.rig(&packing, threads, &mut show)?,
-        (None, Some(path)) => {
+    let rig = match start {
+        Start::Packing(packing) => spec.rig(&packing, threads, &mut show)?,
+        Start::Settled(path) => {
             let (fill, origin) =
                 settled_file::load_or_settle(&spec, threads, path, &mut pack, &mut show)?;
             println!("settled: {}", origin.describe(path));
             spec.rig_from_settled(fill)?
         }
-        (None, None) => unreachable!("packed above when there is no settled file"),
     };
     let t2 = Instant::now();
     let mut r = spec.run_process(rig, &mut show);
