@@ -345,6 +345,12 @@ fn a_damaged_snapshot_is_refused_with_what_does_not_fit() {
     });
     println!("{e}");
     assert!(e.contains("contact list names a sphere beyond 2000"), "{e}");
+    let e = damaged(&|v| {
+        let threads = field(field(v, "settings"), "threads");
+        *threads = ciborium::Value::Integer(0.into());
+    });
+    println!("{e}");
+    assert!(e.contains("threads 0 outside [1, 256]"), "{e}");
 }
 
 /// The entry `name` of a CBOR map.

@@ -1156,6 +1156,13 @@ impl WorldSnapshot {
     /// Checks that the arrays fit each other (lengths and indices), so stepping cannot index
     /// out of bounds.
     fn check(&self) -> Result<(), String> {
+        let threads = self.settings.threads;
+        if !(1..=256).contains(&threads) {
+            return Err(format!("threads {threads} outside [1, 256]"));
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return Err(format!("time step {} is not a positive number", self.dt));
+        }
         let p = &self.particles;
         let n = p.len();
         let lengths = [
