@@ -659,3 +659,34 @@ fn a_settled_fill_read_from_its_file_grips_bit_for_bit_as_one_settled_in_place()
     assert!(e.contains("not a `jamgrip settled gripper v1` file"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Fig. 2's soft signature in a test-sized run: the soft fast cup scene at `medium` (569
+/// grains of 4 mm radius, a level-2 bag; the cheapest level whose grip lifts) pulls the object
+/// up into the bag under the vacuum (negative z on the load cell in the evacuation) and holds
+/// it in the pull. One thread, so the path is the one measured (the path is chaotic: at
+/// `coarse` the same scene lifts nothing, at `full` it lifts 6-10 N).
+#[test]
+fn a_medium_soft_cup_grip_lifts_the_object_under_the_vacuum_and_holds_it() {
+    let spec = scene("gripper_eps_cup_fast.yaml");
+    let started = Instant::now();
+    let r = spec.grip(Fidelity::Medium, 1, &mut |_, _| {}).unwrap();
+    let lift_in_evacuation = r
+        .periods()
+        .filter(|(phase, _)| *phase == Phase::Evacuation)
+        .map(|(_, s)| -s.force_z)
+        .fold(f64::NEG_INFINITY, f64::max);
+    println!(
+        "medium soft cup grip: {} grains, {:.1} s wall; largest lift in the evacuation {:.4} N, \
+         lift before the pull {:.4} N, holding {:.4} N (bounds: > 0.5 N each), released {}",
+        r.particles,
+        started.elapsed().as_secs_f64(),
+        lift_in_evacuation,
+        r.lifting_force_before_pull,
+        r.holding_force,
+        r.released
+    );
+    assert!(r.failure.is_none() && r.released);
+    assert!(lift_in_evacuation > 0.5, "lift {lift_in_evacuation} N");
+    assert!(r.lifting_force_before_pull > 0.5);
+    assert!(r.holding_force > 0.5);
+}
