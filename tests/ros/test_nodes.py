@@ -631,36 +631,51 @@ def test_a_node_stopped_with_sigint_releases_its_peers_at_once(ros, start_suite)
     # A stopped node must tell its peers that its readers are gone. If it does not, they stay
     # matched for its lease (50 s), and the simulation's reliable writers (/clock and the load
     # cell at 1 kHz) fill their windows of unacknowledged samples in about 8 s, after which
-    # every write waits 100 ms: the lockstep clock all but stops (measured: 0 Hz in the 2 s
-    # window after a SIGKILL, which cannot tell anyone).
+    # every write waits 100 ms: the clock all but stops (measured: 0 Hz from 8.5 s after a
+    # SIGKILL, which cannot tell anyone).
     ns = "/sigint"
     remap = [f"/clock:={ns}/clock"]
-    start_suite(ns=ns, nodes=["gripper_sim", "stage_controller", "vacuum_controller"], remaps=remap)
+    # The simulation runs without controllers, so no lockstep round trips hold its clock back:
+    # it ticks at its real-time 1 kHz on any host this suite runs on. With the two controllers
+    # a slow CI host once reached 182 Hz, at which a stale window fills in 45 s, too close to
+    # the 50 s lease that drops a stale reader anyway for a stall to show.
+    start_suite(ns=ns, nodes=["gripper_sim"], remaps=remap)
     estimator = start_suite(ns=ns, nodes=["force_estimator"], remaps=remap)
-    wait_for_nodes(ros, ns, ["gripper_sim", "stage_controller", "vacuum_controller", "force_estimator"])
+    wait_for_nodes(ros, ns, ["gripper_sim", "force_estimator"])
     ticks = []
-    sub = ros.create_subscription(Clock, f"{ns}/clock", lambda m: ticks.append(m), 1000)
+    sub = ros.create_subscription(Clock, f"{ns}/clock", lambda m: ticks.append(time.monotonic()), 1000)
 
-    def rate():
-        start = len(ticks)
-        spin_for(ros, 2.0)
-        return (len(ticks) - start) / 2.0
+    def rate_between(t0, t1):
+        return sum(1 for t in ticks if t0 <= t < t1) / (t1 - t0)
 
     spin_for(ros, 3.0)
-    before = rate()
-    # The clock's rate is this host's lockstep speed (442-1000 Hz measured); the wait must cover
-    # the 8192 samples a stale reader would leave unacknowledged at that rate, with a margin.
-    assert before > 300, f"{ns}/clock runs at {before:.0f} Hz: too slow to fill a stale window in time"
-    wait = max(12.0, 1.5 * 8192 / before)
+    t0 = time.monotonic()
+    spin_for(ros, 2.0)
+    before = rate_between(t0, time.monotonic())
+    # A stale reader leaves 8192 samples per reliable writer unacknowledged, filling at the
+    # clock's rate, and then stalls every write until the 50 s lease drops it. The watch covers
+    # the fill with a margin and ends before the lease, or a stall could not show.
+    fill = 8192 / max(before, 1.0)
+    lease = 50.0
+    if fill + 4.0 > lease - 2.0:
+        pytest.skip(f"{ns}/clock runs at {before:.0f} Hz: a stale window would fill in {fill:.0f} s, "
+                    f"when the {lease:.0f} s lease has all but dropped the reader, so no stall could show")
+    watch = min(lease - 2.0, max(12.0, 1.5 * fill))
     p, _ = estimator.procs["force_estimator"]
     p.send_signal(signal.SIGINT)
+    stopped = time.monotonic()
     assert p.wait(timeout=10) == 0
-    spin_for(ros, wait)
-    after = rate()
+    spin_for(ros, watch - (time.monotonic() - stopped))
     ros.destroy_subscription(sub)
-    print(f"{ns}/clock: {before:.0f} Hz before, {after:.0f} Hz {wait:.0f} s after the force estimator stopped "
-          f"(0 Hz if its readers were still matched)")
-    # Matched stale readers make every write wait 100 ms: at most 10 Hz. The host's own speed
-    # drifts by up to 2x within minutes (one CI run: 669 Hz before, 456 Hz after, no stall), so
-    # the bound sits between the two: a third of the rate before, which is above 100 Hz.
-    assert after > before / 3, f"{after:.0f} Hz after against {before:.0f} Hz before: the writers stall"
+    # The slowest 2 s window from the stop to the end of the watch. A stall allows at most
+    # 10 Hz (one write per 100 ms; measured with SIGKILL instead: 1000 Hz, then 188 Hz in the
+    # second the window filled, 8.2 s after the kill, and 0 Hz on). The host's drift (up to
+    # 2x within minutes) and its hiccups stay far above that.
+    starts = [stopped + 0.5 * k for k in range(int((watch - 2.0) / 0.5) + 1)]
+    slowest, at = min((rate_between(a, a + 2.0), a - stopped) for a in starts)
+    after = rate_between(stopped + watch - 2.0, stopped + watch)
+    print(f"{ns}/clock: {before:.0f} Hz before; after the force estimator stopped, {after:.0f} Hz at "
+          f"{watch:.0f} s and {slowest:.0f} Hz in the slowest 2 s window (from {at:.1f} s); a stale "
+          f"window would fill in {fill:.1f} s and hold the clock at 10 Hz or less from then on")
+    assert slowest > 30, (f"{slowest:.0f} Hz in the 2 s from {at:.1f} s after the stop, against {before:.0f} Hz "
+                          f"before: the writers stall")
