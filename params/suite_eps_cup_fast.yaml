@@ -9,13 +9,15 @@
 # bag, goes in at 0.2 m/s to 40 mm past first contact (sim_core's first contact is 3.7 mm above
 # the start, so the stage ends at 0.0427 m), holds 0.01 s, evacuates for 0.1 s (5 pump time
 # constants), and pulls out at 0.1 m/s. Packing the 4735 grains and settling them in the bag
-# take minutes: with packing_dir the first run packs and settles and writes both files there,
-# later runs start from the settled fill (also `jamgrip grip --settled target/packs --threads 2`'s).
+# take minutes (about 7 and 2): packs/ holds both files for seed 1 on 2 threads (the repository
+# ships them, 2 MB), so a run starts from the settled fill, as `jamgrip grip --settled packs
+# --threads 2` does. Another seed or thread count, or a changed scene, packs and settles once
+# and writes its files there beside them.
 gripper_sim:
   ros__parameters:
     scene: gripper_eps_cup_fast   # default_fidelity: full
     max_real_time_factor: 0.0     # the full fidelity runs at about 0.002 x real time anyway
-    packing_dir: target/packs     # jamgrip's packing and settled files (created if missing): the first run writes, later runs read
+    packing_dir: packs            # jamgrip's packing and settled files: read if there, else made and written
 vacuum_controller:
   ros__parameters:
     fluidize_pressure: 0.0        # Pa: the cup scene has no fluidizing inflation
