@@ -12,12 +12,15 @@
 # take minutes (about 7 and 2): packs/ holds both files for seed 1 on 2 threads (the repository
 # ships them, 2 MB), so a run starts from the settled fill, as `jamgrip grip --settled packs
 # --threads 2` does. Another seed or thread count, or a changed scene, packs and settles once
-# and writes its files there beside them.
+# and writes its files there beside them. The clock holds at t = 0 until the cycle's first
+# commands are out (start_paused, resume_sim), so the cycle starts from the settled state at
+# the same sim time in every run instead of after however long the plant idled.
 gripper_sim:
   ros__parameters:
     scene: gripper_eps_cup_fast   # default_fidelity: full
     max_real_time_factor: 0.0     # the full fidelity runs at about 0.002 x real time anyway
     packing_dir: packs            # jamgrip's packing and settled files: read if there, else made and written
+    start_paused: true            # the clock holds at t = 0 until grip_cycle resumes it (resume_sim below)
 vacuum_controller:
   ros__parameters:
     fluidize_pressure: 0.0        # Pa: the cup scene has no fluidizing inflation
@@ -37,4 +40,5 @@ grip_cycle:
     pull_speed: 0.1               # m/s
     pull_distance: 0.05           # m
     release_window: 0.005         # s
+    resume_sim: true              # the cycle starts at t = 0 from the settled fill, so runs repeat
     ready_timeout: 1800.0         # s of wall time: packing (about 7 min) and settling (2 min)

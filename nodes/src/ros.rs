@@ -425,7 +425,20 @@ pub async fn call_trigger(
     client: &TriggerClient,
     timeout: Duration,
 ) -> Result<msgs::std_srvs::TriggerResponse, String> {
-    let req = Wire(msgs::std_srvs::TriggerRequest::default());
+    call(client, msgs::std_srvs::TriggerRequest::default(), timeout).await
+}
+
+/// Calls a service and waits at most `timeout` (wall) for the answer.
+pub async fn call<Req, Resp>(
+    client: &ros2_client::Client<Wire<Req>, Wire<Resp>>,
+    request: Req,
+    timeout: Duration,
+) -> Result<Resp, String>
+where
+    Req: Serialize + serde::de::DeserializeOwned + 'static,
+    Resp: Serialize + serde::de::DeserializeOwned + 'static,
+{
+    let req = Wire(request);
     let call = async {
         let id = client
             .async_send_request(req)

@@ -479,6 +479,30 @@ def test_namespaces_move_every_name_and_two_grippers_do_not_cross_talk(ros, star
     assert all(left.alive().values()) and all(right.alive().values())
 
 
+def test_a_paused_start_holds_the_clock_at_zero_until_the_cycle_resumes_it(ros, start_suite):
+    """gripper_sim's start_paused holds /clock at t = 0 (published again every second, for nodes
+    that join during the pause) and grip_cycle's resume_sim starts it once the cycle's first
+    commands are out: every run's cycle then starts at the same sim time."""
+    ns = "/paused"
+    start_suite(ns=ns, remaps=[f"/clock:={ns}/clock"],
+                params={"gripper_sim": {"start_paused": "true"}, "grip_cycle": {"resume_sim": "true"}})
+    wait_for_nodes(ros, ns, NODES)
+    ticks = []
+    sub = ros.create_subscription(Clock, f"{ns}/clock", lambda m: ticks.append(m.clock.sec + m.clock.nanosec * 1e-9), 1000)
+    spin_for(ros, 3.5)
+    held = list(ticks)
+    print(f"{ns}/clock while paused: {len(held)} messages in 3.5 s, times {sorted(set(held))}")
+    assert held and set(held) == {0.0}, held
+    assert len(held) <= 6, f"{len(held)} held-clock messages in 3.5 s: it should repeat once a second"
+    r = run_cycle(ros, ns)
+    assert r.success, r.message
+    assert "phases: fluidize@0.0000 " in r.message, r.message
+    spin_for(ros, 0.5)
+    ros.destroy_subscription(sub)
+    print(f"{ns}/clock after the cycle: {len(ticks) - len(held)} ticks, up to t = {max(ticks):.4f} s")
+    assert max(ticks) > 0.1
+
+
 def test_a_lost_stage_trajectory_is_re_sent_and_one_never_acted_on_fails_the_cycle(ros, start_suite):
     """The suite without stage_controller, and an rclpy stand-in stage in its place that answers
     every clock tick with its joint state (the lockstep) and follows trajectories, but drops the

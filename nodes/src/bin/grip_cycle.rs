@@ -16,6 +16,8 @@
 //!
 //! `grip` / `release` (Trigger) are the robot-stack verbs: jam (evacuate, wait
 //! `evacuation_time`; the phase stays `evacuation` while held) and unjam (vent, back to `idle`).
+//! With `resume_sim`, the cycle sends `sim/pause` false once its first trajectory is out (for a
+//! simulation started with `start_paused`: the cycle then starts at t = 0 in every run).
 //! `grip_cycle/abort` stops a running cycle. Calls in the wrong state get `success: false` and
 //! why. The phase is published on `grip/phase` (transient-local) at every change.
 
@@ -27,12 +29,12 @@ use msgs::diagnostic_msgs::DiagnosticArray;
 use msgs::geometry_msgs::WrenchStamped;
 use msgs::sensor_msgs::{FluidPressure, JointState};
 use msgs::std_msgs::{Bool, String as RosString};
-use msgs::std_srvs::{Trigger, TriggerResponse};
+use msgs::std_srvs::{SetBool, SetBoolRequest, Trigger, TriggerResponse};
 use msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
 use nodes::params::{Kind, ParamSpec, Values};
 use nodes::ros::{
-    call_trigger, header, on_message, serve, trigger_response, LogLevel, NodeBuilder, RosNode,
-    TriggerClient,
+    call, call_trigger, header, on_message, serve, trigger_response, LogLevel, NodeBuilder,
+    RosNode, TriggerClient,
 };
 use nodes::{qos, NodeError};
 
@@ -98,6 +100,11 @@ fn specs() -> Vec<ParamSpec> {
             Kind::positive_up_to(0.0, 86_400.0),
             "Longest wall wait at the start of a cycle for the stage state and a running clock (gripper_sim packs and settles the DEM fidelities first), s",
         ),
+        ParamSpec::boolean(
+            "resume_sim",
+            false,
+            "Send sim/pause false once the cycle's first commands are out, at the time the clock holds (gripper_sim's start_paused holds it at t = 0): every run's cycle then starts at the same sim time from the same state; a simulated gripper only",
+        ),
         ParamSpec::double(
             "service_timeout",
             5.0,
@@ -160,6 +167,10 @@ struct Cycle {
     tare: TriggerClient,
     reset_peak: TriggerClient,
     stage_stop: TriggerClient,
+    sim_pause: ros2_client::Client<
+        nodes::ros::Wire<SetBoolRequest>,
+        nodes::ros::Wire<msgs::std_srvs::SetBoolResponse>,
+    >,
 }
 
 fn main() {
@@ -182,6 +193,7 @@ async fn run() -> Result<(), NodeError> {
     let tare = b.client::<Trigger>("force/tare")?;
     let reset_peak = b.client::<Trigger>("force/reset_peak")?;
     let stage_stop = b.client::<Trigger>("stage/stop")?;
+    let sim_pause = b.client::<SetBool>("sim/pause")?;
     let run_srv = b.server::<Trigger>("grip_cycle/run")?;
     let abort_srv = b.server::<Trigger>("grip_cycle/abort")?;
     let grip_srv = b.server::<Trigger>("grip")?;
@@ -213,6 +225,7 @@ async fn run() -> Result<(), NodeError> {
         tare,
         reset_peak,
         stage_stop,
+        sim_pause,
     });
     cycle.publish_phase("idle");
 
@@ -415,9 +428,25 @@ impl Cycle {
     /// all. A re-sent trajectory has the same speed, so the motion it gives is the planned one,
     /// only later.
     async fn move_confirmed(&self, target: f64, speed: f64, deadline: f64) -> Result<f64, String> {
+        self.move_confirmed_then(target, speed, deadline, false)
+            .await
+    }
+
+    /// [`Self::move_confirmed`], resuming the simulation (`sim/pause` false) right after the
+    /// trajectory is out if `resume`, so a paused clock starts with the move already planned.
+    async fn move_confirmed_then(
+        &self,
+        target: f64,
+        speed: f64,
+        deadline: f64,
+        resume: bool,
+    ) -> Result<f64, String> {
         let v = self.values();
         let from = self.state.lock().unwrap().stage_z;
         let (start, end) = self.move_to(target, speed)?;
+        if resume {
+            self.resume_sim().await?;
+        }
         if (target - from).abs() < 1e-9 {
             return Ok(end); // already there: nothing to confirm
         }
@@ -447,6 +476,29 @@ impl Cycle {
             "the stage did not act on stage/joint_trajectory to {target} m in {attempts} sends \
              (it stayed at {from} m; is stage_controller subscribed? a refusal's reason is on /rosout)"
         ))
+    }
+
+    /// Resumes the simulation's clock (`sim/pause` false).
+    async fn resume_sim(&self) -> Result<(), String> {
+        match call(
+            &self.sim_pause,
+            SetBoolRequest { data: false },
+            self.timeout(),
+        )
+        .await
+        {
+            Ok(r) if r.success => {
+                self.node.log(
+                    LogLevel::Info,
+                    &format!("resume_sim: {} at t = {:.4} s", r.message, self.node.now()),
+                );
+                Ok(())
+            }
+            Ok(r) => Err(format!("sim/pause false refused: {}", r.message)),
+            Err(e) => Err(format!(
+                "sim/pause (resume_sim is set; is gripper_sim running?): {e}"
+            )),
+        }
     }
 
     /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), starting
@@ -578,13 +630,16 @@ impl Cycle {
             s.peak = 0.0;
         }
         mark("fluidize", self);
+        let t_fluidize = self.node.now();
         self.call(&self.fluidize, "vacuum/fluidize").await?;
         let start = v.f64("start_position");
+        let resume = v.bool("resume_sim");
         let at_start = self
-            .move_confirmed(start, v.f64("approach_speed"), deadline)
+            .move_confirmed_then(start, v.f64("approach_speed"), deadline, resume)
             .await?;
+        // From the phase's start, not from now: with resume_sim, now may already be a tick on.
         self.wait(
-            at_start.max(self.node.now() + v.f64("fluidize_time")),
+            at_start.max(t_fluidize + v.f64("fluidize_time")),
             deadline,
             |_| false,
         )

@@ -25,7 +25,9 @@
 //! A detected failure (non-finite input or state, self-intersection) stops the
 //! run (the clock stops), is published on `/diagnostics` as an ERROR, and waits for `sim/reset`,
 //! which rebuilds the plant from the current parameters (`scene`, `fidelity`, `seed` take effect
-//! there). `sim/pause` (SetBool) stops and resumes the clock.
+//! there). `sim/pause` (SetBool) stops and resumes the clock; with `start_paused` the clock
+//! holds at t = 0 from the start (the first tick is out, so the controllers answer it) until
+//! the first `sim/pause false`.
 
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -100,12 +102,21 @@ fn specs() -> Vec<ParamSpec> {
             64,
             "Threads of the DEM force loop (0: by fidelity, 1 at coarse, whose 145 spheres ran slower on 2, else 2); applied at sim/reset",
         ),
+        ParamSpec::boolean(
+            "start_paused",
+            false,
+            "Start with the clock held at t = 0 (published once, so the controllers answer it) until sim/pause false, which grip_cycle sends with resume_sim: a cycle then starts at the same sim time and from the same plant state every run",
+        )
+        .read_only(),
         ParamSpec::optional_string(
             "packing_dir",
             "Directory of packing files and settled fills (jamgrip grip's --packing and --settled files): the DEM fidelities start from the settled fill kept there for the scene and thread count, else settle the packing kept there (packed and written if missing) and keep the settled fill (at full fidelity packing takes minutes, settling 1.5-4.5 minutes); created if missing; empty: pack and settle at every reset; applied at sim/reset",
         ),
     ]
 }
+
+/// How often a paused clock publishes the time it holds.
+const HELD_CLOCK_PERIOD: Duration = Duration::from_secs(1);
 
 /// The start of the WARN message while the run is outside the contact law's valid range.
 const INVALID_REGIME: &str = "invalid regime (results not valid)";
@@ -205,7 +216,7 @@ async fn run() -> Result<(), NodeError> {
         fidelity: Fidelity::Analytic,
         scene: String::new(),
         failure: None,
-        paused: false,
+        paused: node.params.values().bool("start_paused"),
         building: true,
         periods: 0,
         steps: 0,
@@ -352,8 +363,9 @@ async fn run() -> Result<(), NodeError> {
     let mut input_rx = input_rx;
     let mut reported_failure = false;
     // Whether `/clock` = t is out at the top of the loop: every tick but the first goes out
-    // with the period before it.
+    // with the period before it; the first goes out once the first plant is built.
     let mut ticked = false;
+    let mut last_held = Instant::now();
     loop {
         let v = node.params.values();
         let (paused, failed, fidelity_now) = {
@@ -366,15 +378,22 @@ async fn run() -> Result<(), NodeError> {
             last_diag = Instant::now();
             reported_failure = failed.is_some();
         }
+        // The first tick goes out even when paused (start_paused), so the controllers answer it
+        // and a cycle can be set up at t = 0 before the clock runs. While paused the held time
+        // goes out again every second (as Gazebo's paused clock does), for nodes that join
+        // during the pause: /clock is volatile, and a controller that never saw a tick never
+        // answers one.
+        if !ticked || (paused && failed.is_none() && last_held.elapsed() >= HELD_CLOCK_PERIOD) {
+            let _ = clock_pub.publish(Clock { clock: stamp(t_ns) });
+            ticked = true;
+            last_held = Instant::now();
+        }
         if paused || failed.is_some() {
             tokio::time::sleep(Duration::from_millis(20)).await;
             wall_origin = (Instant::now(), t_ns, v.f64("max_real_time_factor"));
             continue;
         }
         reported_failure = false;
-        if !ticked {
-            let _ = clock_pub.publish(Clock { clock: stamp(t_ns) });
-        }
 
         // Lockstep: inputs stamped t from every controller that has spoken.
         let timeout = Duration::from_secs_f64(v.f64("lockstep_timeout"));
