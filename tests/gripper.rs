@@ -661,49 +661,61 @@ fn a_settled_fill_read_from_its_file_grips_bit_for_bit_as_one_settled_in_place()
 }
 
 /// The repository ships the files the main job starts from (`packs/`: the seed-1 packing of
-/// the paper's bag and the fast EPS cup scene's fill settled on 2 threads, which
-/// `params/suite_eps_cup_fast.yaml` names). They must still read with the scenes as written:
-/// a changed scene or snapshot format would otherwise send the main job into minutes of
-/// packing and settling (and a new file beside the old one) without anyone noticing.
+/// the paper's bag, and the fast EPS and glass cup scenes' fills settled on 2 threads, which
+/// `params/suite_eps_cup_fast.yaml` and `params/suite_glass_cup_fast.yaml` name). They must
+/// still read with the scenes as written: a changed scene or snapshot format would otherwise
+/// send the main job into minutes of packing and settling (and a new file beside the old one)
+/// without anyone noticing.
 #[test]
-fn the_shipped_packing_and_settled_fill_are_the_main_jobs_and_read_whole() {
-    let packs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../packs");
-    let suite = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../params/suite_eps_cup_fast.yaml"),
-    )
-    .expect("the suite's parameter file");
-    assert!(
-        suite.contains("scene: gripper_eps_cup_fast") && suite.contains("packing_dir: packs "),
-        "params/suite_eps_cup_fast.yaml no longer runs gripper_eps_cup_fast from packs/"
-    );
-    let spec = scene("gripper_eps_cup_fast.yaml").at_fidelity(Fidelity::Full);
-    let threads = 2;
-    let name = settled_file::file_name(&spec, threads);
-    let path = packs.join(&name);
-    let started = Instant::now();
-    let fill = settled_file::read(&path, &settled_file::key(&spec, threads))
-        .unwrap_or_else(|e| panic!("{e}; settle it anew with `jamgrip grip --fidelity full --threads 2 --scene params/gripper_eps_cup_fast.yaml --packing packs/{} --settled packs` after deleting the old file", sim_core::scene::packing_file::file_name(&spec)));
-    let read_s = started.elapsed().as_secs_f64();
-    let packing_path = packs.join(sim_core::scene::packing_file::file_name(&spec));
-    let (packing, origin) = sim_core::scene::packing_file::load_or_pack(&spec, &packing_path)
-        .expect("the shipped packing reads");
-    assert_eq!(
-        origin,
-        sim_core::scene::packing_file::PackingOrigin::Read,
-        "{} was packed anew",
-        packing_path.display()
-    );
-    println!(
-        "{name}: {} spheres settled after {} consolidation steps, read in {read_s:.2} s; the packing has {} spheres",
-        fill.world.particles().len(),
-        fill.consolidation_steps,
-        packing.positions.len()
-    );
-    assert_eq!(fill.world.particles().len(), packing.positions.len());
-    assert!(fill.failure.is_none());
-    // The rig the node builds from it: the object below the bag, ready for the process.
-    let rig = spec.rig_from_settled(fill).expect("the settled fill rigs");
-    assert!(rig.failure.is_none());
+fn the_shipped_packing_and_settled_fills_are_the_suites_and_read_whole() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let packs = root.join("packs");
+    for (scene_name, suite_name) in [
+        ("gripper_eps_cup_fast", "suite_eps_cup_fast.yaml"),
+        ("gripper_glass_cup_fast", "suite_glass_cup_fast.yaml"),
+    ] {
+        let suite = std::fs::read_to_string(root.join("params").join(suite_name))
+            .expect("the suite's parameter file");
+        assert!(
+            suite.contains(&format!("scene: {scene_name} "))
+                && suite.contains("packing_dir: packs "),
+            "params/{suite_name} no longer runs {scene_name} from packs/"
+        );
+        let spec = scene(&format!("{scene_name}.yaml")).at_fidelity(Fidelity::Full);
+        let threads = 2;
+        let name = settled_file::file_name(&spec, threads);
+        let packing_name = sim_core::scene::packing_file::file_name(&spec);
+        let started = Instant::now();
+        let fill = settled_file::read(&packs.join(&name), &settled_file::key(&spec, threads))
+            .unwrap_or_else(|e| {
+                panic!(
+                    "{e}; delete it and settle it anew with `jamgrip grip --fidelity full --threads 2 \
+                     --scene params/{scene_name}.yaml --packing packs/{packing_name} --settled packs`"
+                )
+            });
+        let read_s = started.elapsed().as_secs_f64();
+        let packing_path = packs.join(&packing_name);
+        let (packing, origin) = sim_core::scene::packing_file::load_or_pack(&spec, &packing_path)
+            .expect("the shipped packing reads");
+        assert_eq!(
+            origin,
+            sim_core::scene::packing_file::PackingOrigin::Read,
+            "{} was packed anew",
+            packing_path.display()
+        );
+        println!(
+            "{scene_name}: {name}: {} spheres settled after {} consolidation steps, read in {read_s:.2} s; \
+             the packing {packing_name} has {} spheres",
+            fill.world.particles().len(),
+            fill.consolidation_steps,
+            packing.positions.len()
+        );
+        assert_eq!(fill.world.particles().len(), packing.positions.len());
+        assert!(fill.failure.is_none());
+        // The rig the node builds from it: the object below the bag, ready for the process.
+        let rig = spec.rig_from_settled(fill).expect("the settled fill rigs");
+        assert!(rig.failure.is_none());
+    }
 }
 
 /// Fig. 2's soft signature in a test-sized run: the soft fast cup scene at `medium` (569
