@@ -177,13 +177,23 @@ def get_client(node, cls, name):
     """A service client, created once per (type, name) and warmed up: rustdds may drop the
     first requests of a fresh Fast DDS writer for good (it had not matched the writer yet;
     DESIGN.md section 4), so a new client waits past that gap before its first call."""
-    key = (cls, name)
-    if key not in _CLIENTS:
-        c = node.create_client(cls, name)
+    warm_clients(node, [(cls, name)])
+    return _CLIENTS[(cls, name)]
+
+
+def warm_clients(node, wanted):
+    """Creates the clients of `wanted` ((type, name) pairs) not made yet and waits out the
+    discovery gap once for all of them: a test that calls many services pays one wait, not
+    3.5 s per client (the parameter test's 30 clients took 84 s one by one, now 11 s)."""
+    new = [(cls, name) for cls, name in wanted if (cls, name) not in _CLIENTS]
+    made = [(key, node.create_client(*key)) for key in dict.fromkeys(new)]
+    for (cls, name), c in made:
         assert c.wait_for_service(timeout_sec=30.0), f"service {name} not available"
-        spin_for(node, 3.5)
-        _CLIENTS[key] = c
-    return _CLIENTS[key]
+    if made:
+        # A margin for a burst of new endpoints, which the nodes' rustdds participants match
+        # one discovery message after another (30 at once in the parameter test).
+        spin_for(node, 3.5 + 0.25 * (len(made) - 1))
+    _CLIENTS.update(made)
 
 
 def call(node, client, request, timeout=30.0):

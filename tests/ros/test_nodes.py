@@ -18,6 +18,7 @@ from conftest import (
     spin_until,
     wait_for_nodes,
     wait_for_service_listed,
+    warm_clients,
 )
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
@@ -72,7 +73,7 @@ SERVICES = {
     "grip_cycle/abort": Trigger,
 }
 PARAMETERS = {
-    "gripper_sim": ["scene", "fidelity", "max_real_time_factor", "seed", "packing_dir"],
+    "gripper_sim": ["scene", "fidelity", "max_real_time_factor", "seed", "packing_dir", "start_paused"],
     "vacuum_controller": ["ambient_pressure", "max_vacuum", "time_constant", "fluidize_pressure"],
     "stage_controller": ["max_velocity", "max_acceleration", "min_position", "max_position", "force_limit"],
     "force_estimator": ["cutoff_frequency", "contact_threshold"],
@@ -84,6 +85,7 @@ PARAMETERS = {
         "pull_speed",
         "pull_distance",
         "timeout",
+        "resume_sim",
     ],
 }
 
@@ -291,6 +293,10 @@ def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
 
 
 def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, suite):
+    warm_clients(ros, [(cls, f"/gripper/{node}/{service}") for node in PARAMETERS for cls, service in (
+        (ListParameters, "list_parameters"), (DescribeParameters, "describe_parameters"),
+        (GetParameterTypes, "get_parameter_types"), (GetParameters, "get_parameters"),
+        (SetParameters, "set_parameters"), (SetParametersAtomically, "set_parameters_atomically"))])
     for node, names in PARAMETERS.items():
         fqn = f"/gripper/{node}"
         lst = get_client(ros, ListParameters, f"{fqn}/list_parameters")
@@ -299,6 +305,13 @@ def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, sui
         assert "use_sim_time" in listed
         desc = get_client(ros, DescribeParameters, f"{fqn}/describe_parameters")
         ds = call(ros, desc, DescribeParameters.Request(names=names)).descriptors
+        # Every parameter at once, as `ros2 param describe` with all names and rqt_reconfigure
+        # ask: gripper_sim's 12 descriptors are 2 kB of text, more than one datagram, a reply
+        # rustdds used to fragment and rclpy then dropped (vendor/README.md).
+        every = call(ros, desc, DescribeParameters.Request(names=listed)).descriptors
+        text = sum(len(d.name) + len(d.description) + len(d.additional_constraints) for d in every)
+        print(f"{node}: all {len(every)} parameters described at once, {text} characters")
+        assert [d.name for d in every] == list(listed) and all(d.description for d in every if d.name != "use_sim_time")
         types = get_client(ros, GetParameterTypes, f"{fqn}/get_parameter_types")
         ts = call(ros, types, GetParameterTypes.Request(names=names)).types
         values = get_params(ros, fqn, names)
