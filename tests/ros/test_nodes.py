@@ -254,6 +254,7 @@ def test_subscribed_topics_react_to_rclpy(ros, suite):
 
 def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
     answers = {}
+    warm_clients(ros, [(cls, f"/gripper/{name}") for name, cls in SERVICES.items()])
     # Idle first: release and abort have nothing to act on.
     order = ["release", "grip_cycle/abort"] + [n for n in SERVICES if n not in ("release", "grip_cycle/abort")]
     for name in order:
@@ -276,9 +277,7 @@ def test_every_service_answers_and_wrong_states_are_refused(ros, suite):
     print("release after grip:", r.message)
     assert r.success
     # A second run while one runs is refused, and the first completes.
-    run = get_client(ros, Trigger, "/gripper/grip_cycle/run")
-    assert run.wait_for_service(timeout_sec=5)
-    spin_for(ros, 3.5)  # past the asymmetric discovery gap of a new client (DESIGN.md section 4)
+    run = get_client(ros, Trigger, "/gripper/grip_cycle/run")  # warmed past the discovery gap above
     first = run.call_async(Trigger.Request())
     spin_for(ros, 0.2)
     second = call(ros, run, Trigger.Request())
