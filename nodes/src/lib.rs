@@ -17,6 +17,21 @@ pub mod ros;
 pub mod stage;
 pub mod vacuum;
 
+/// `eprintln!` written as one `write` of the whole line. The suite's processes share bringup's
+/// stderr, and `eprintln!` writes a formatted line in pieces, so another process's line could
+/// land in the middle of one (seen in CI: `bringup: grip_cycle/run replied [Info] [...]:
+/// trajectory ...` and the rest of bringup's line after it). A pipe write of up to 4096 bytes
+/// is atomic.
+#[macro_export]
+macro_rules! eprint_line {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let mut line = format!($($arg)*);
+        line.push('\n');
+        let _ = std::io::stderr().lock().write_all(line.as_bytes());
+    }};
+}
+
 /// What stops a node from starting.
 #[derive(Debug, thiserror::Error)]
 pub enum NodeError {
@@ -60,7 +75,7 @@ pub fn run_to_completion(
     {
         Ok(rt) => rt,
         Err(e) => {
-            eprintln!("error: tokio runtime: {e}");
+            eprint_line!("error: tokio runtime: {e}");
             std::process::exit(2);
         }
     };
@@ -73,7 +88,7 @@ pub fn run_to_completion(
 /// exits with 0 at once (not waiting for blocking work such as a DEM packing in progress).
 pub fn exit_on_error(r: Result<(), NodeError>) -> ! {
     if let Err(e) = r {
-        eprintln!("error: {e}");
+        eprint_line!("error: {e}");
         std::process::exit(2);
     }
     std::process::exit(0);

@@ -388,7 +388,7 @@ impl Params {
             let Some(spec) = specs.iter().find(|s| s.name == name) else {
                 // As rclcpp does for undeclared overrides: not an error (scene files carry
                 // scene blocks that other readers use), but said.
-                eprintln!(
+                crate::eprint_line!(
                     "[{fully_qualified_node}] ignoring undeclared parameter '{name}' ({source})"
                 );
                 continue;

@@ -351,7 +351,7 @@ impl RosNode {
 
     /// Logs to `/rosout` and stderr.
     pub fn log(&self, level: LogLevel, msg: &str) {
-        eprintln!("[{:?}] [{}]: {msg}", level, self.fqn);
+        crate::eprint_line!("[{:?}] [{}]: {msg}", level, self.fqn);
         ros2_client::rosout!(self.logging, level, "{}", msg);
     }
 
@@ -396,12 +396,12 @@ where
                     tokio::spawn(async move {
                         let resp = handler(req).await;
                         if let Err(e) = server.async_send_response(id, Wire(resp)).await {
-                            eprintln!("service response: {e:?}");
+                            crate::eprint_line!("service response: {e:?}");
                         }
                     });
                 }
                 Err(e) => {
-                    eprintln!("service request: {e:?}");
+                    crate::eprint_line!("service request: {e:?}");
                     tokio::time::sleep(Duration::from_millis(10)).await;
                 }
             }
@@ -470,11 +470,11 @@ fn serve_parameters(s: ParamServers, params: Arc<Params>) {
                                 $body(p)
                             };
                             if let Err(e) = server.async_send_response(id, resp).await {
-                                eprintln!("parameter service response: {e:?}");
+                                crate::eprint_line!("parameter service response: {e:?}");
                             }
                         }
                         Err(e) => {
-                            eprintln!("parameter service request: {e:?}");
+                            crate::eprint_line!("parameter service request: {e:?}");
                             tokio::time::sleep(Duration::from_millis(10)).await;
                         }
                     }
@@ -590,7 +590,7 @@ where
         while let Some(msg) = stream.next().await {
             match msg {
                 Ok((m, _info)) => f(m),
-                Err(e) => eprintln!("receive: {e:?}"),
+                Err(e) => crate::eprint_line!("receive: {e:?}"),
             }
         }
     });
@@ -649,7 +649,7 @@ fn announce(context: Context) -> Result<(), NodeError> {
         let started = std::time::Instant::now();
         loop {
             if let Err(e) = writer.write(context.participant_entities_info(), None) {
-                eprintln!("ros_discovery_info: {e:?}");
+                crate::eprint_line!("ros_discovery_info: {e:?}");
             }
             let period = if started.elapsed() < Duration::from_secs(10) {
                 500

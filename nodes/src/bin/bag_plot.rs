@@ -99,7 +99,7 @@ fn sim_time_at(clock: &[(u64, f64)], log_ns: u64) -> Option<f64> {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some(dir) = args.first().map(PathBuf::from) else {
-        eprintln!("usage: bag_plot DIR [--out FILE.png]");
+        nodes::eprint_line!("usage: bag_plot DIR [--out FILE.png]");
         std::process::exit(2);
     };
     let out = args
@@ -109,7 +109,7 @@ fn main() {
         .map(PathBuf::from)
         .unwrap_or_else(|| dir.join("grip.png"));
     if let Err(e) = plot(&dir, &out) {
-        eprintln!("error: {e}");
+        nodes::eprint_line!("error: {e}");
         std::process::exit(2);
     }
     println!("plot: {}", out.display());

@@ -91,11 +91,11 @@ where
             Ok(cdr) => {
                 if let Some(w) = bag.lock().unwrap().as_mut() {
                     if let Err(e) = w.write(index, log, publish, &cdr) {
-                        eprintln!("bag write: {e}");
+                        nodes::eprint_line!("bag write: {e}");
                     }
                 }
             }
-            Err(e) => eprintln!("serialize {}: {e}", T::TYPE_NAME),
+            Err(e) => nodes::eprint_line!("serialize {}: {e}", T::TYPE_NAME),
         }
     });
     Ok(())
@@ -205,9 +205,9 @@ async fn run() -> Result<(), NodeError> {
             .close()
             .map_err(|e| NodeError::Ros(format!("closing the bag: {e}")))?;
         let total: u64 = counts.iter().map(|c| c.1).sum();
-        eprintln!("bag closed: {} ({total} messages)", dir.display());
+        nodes::eprint_line!("bag closed: {} ({total} messages)", dir.display());
         for (t, n) in counts {
-            eprintln!("  {t}: {n}");
+            nodes::eprint_line!("  {t}: {n}");
         }
     }
     Ok(())

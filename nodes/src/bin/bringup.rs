@@ -88,7 +88,7 @@ async fn main() {
     let code = match run().await {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e}");
+            nodes::eprint_line!("error: {e}");
             2
         }
     };
@@ -154,7 +154,7 @@ async fn run() -> Result<i32, NodeError> {
         // (README, "Known interop limits"); a pause per node lets each burst settle.
         tokio::time::sleep(START_GAP).await;
     }
-    eprintln!(
+    nodes::eprint_line!(
         "bringup: started {} in {ns}",
         children
             .iter()
@@ -219,7 +219,7 @@ async fn run() -> Result<i32, NodeError> {
             .and_then(|s| s.trim().parse::<f64>().ok())
             .ok_or_else(|| format!("no holding force in the reply: {}", r.message))?;
         let valid = !r.message.contains("valid: false");
-        eprintln!("bringup: {}", r.message);
+        nodes::eprint_line!("bringup: {}", r.message);
         Ok((f, valid))
     };
 
@@ -247,21 +247,21 @@ async fn run() -> Result<i32, NodeError> {
                 }
             }
             Err(e) => {
-                eprintln!("bringup: {e}");
+                nodes::eprint_line!("bringup: {e}");
                 code = 1;
             }
         },
         (name, status) = watch => {
-            eprintln!("bringup: {name} exited ({status}); stopping the others");
+            nodes::eprint_line!("bringup: {name} exited ({status}); stopping the others");
             code = 1;
         }
-        _ = term.recv() => eprintln!("bringup: SIGTERM, stopping"),
-        _ = int.recv() => eprintln!("bringup: SIGINT, stopping"),
+        _ = term.recv() => nodes::eprint_line!("bringup: SIGTERM, stopping"),
+        _ = int.recv() => nodes::eprint_line!("bringup: SIGINT, stopping"),
     }
     stop(&mut children).await;
     if let (true, Some(dir)) = (cli.grip && code == 0, &cli.record) {
         if !dir.join("metadata.yaml").exists() {
-            eprintln!("bringup: the bag {} was not closed", dir.display());
+            nodes::eprint_line!("bringup: the bag {} was not closed", dir.display());
             code = 1;
         } else {
             // The plot of the recorded grip (bag_plot prints `plot: <path>`).
@@ -270,8 +270,10 @@ async fn run() -> Result<i32, NodeError> {
                 .output()
             {
                 Ok(o) if o.status.success() => print!("{}", String::from_utf8_lossy(&o.stdout)),
-                Ok(o) => eprintln!("bringup: bag_plot: {}", String::from_utf8_lossy(&o.stderr)),
-                Err(e) => eprintln!("bringup: bag_plot: {e}"),
+                Ok(o) => {
+                    nodes::eprint_line!("bringup: bag_plot: {}", String::from_utf8_lossy(&o.stderr))
+                }
+                Err(e) => nodes::eprint_line!("bringup: bag_plot: {e}"),
             }
         }
     }
@@ -297,7 +299,7 @@ async fn wait_for_the_simulation(
     if running.load(Ordering::Relaxed) {
         return Ok(());
     }
-    eprintln!("bringup: waiting for gripper_sim to build its scene (stage/joint_states)");
+    nodes::eprint_line!("bringup: waiting for gripper_sim to build its scene (stage/joint_states)");
     while !running.load(Ordering::Relaxed) {
         if started_at.elapsed() > timeout {
             return Err(format!(
@@ -307,7 +309,7 @@ async fn wait_for_the_simulation(
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    eprintln!(
+    nodes::eprint_line!(
         "bringup: the simulation runs ({:.1} s after the start)",
         started_at.elapsed().as_secs_f64()
     );
@@ -349,7 +351,7 @@ async fn run_one_cycle(
                 ));
             }
             if !sent.is_empty() {
-                eprintln!(
+                nodes::eprint_line!(
                     "bringup: grip/phase still idle {:.1} s after grip_cycle/run request {}: sending it again",
                     resend_after.as_secs_f64(),
                     sent.len()
@@ -370,7 +372,7 @@ async fn run_one_cycle(
                 continue; // another client's
             };
             if k > 0 && !reply.success && reply.message.contains("busy") {
-                eprintln!(
+                nodes::eprint_line!(
                     "bringup: request {} was refused ({}): an earlier one runs the cycle",
                     k + 1,
                     reply.message
@@ -378,7 +380,7 @@ async fn run_one_cycle(
                 running = true;
                 continue;
             }
-            eprintln!(
+            nodes::eprint_line!(
                 "bringup: grip_cycle/run replied {:.1} s after the first request, to request {} of {} sent",
                 first_send.elapsed().as_secs_f64(),
                 k + 1,
@@ -428,7 +430,7 @@ fn ensure_built(bin_dir: &std::path::Path, names: &[&str]) -> Result<(), NodeErr
     if missing.is_empty() {
         return Ok(());
     }
-    eprintln!(
+    nodes::eprint_line!(
         "bringup: building the node binaries ({} not in {})",
         missing.join(", "),
         bin_dir.display()
@@ -477,12 +479,12 @@ async fn stop(children: &mut [(String, Child)]) {
         match tokio::time::timeout(Duration::from_secs(5), c.wait()).await {
             Ok(Ok(status)) if !status.success() && status.code() != Some(0) => {
                 if status.code().is_some() {
-                    eprintln!("bringup: {name} exited ({status})");
+                    nodes::eprint_line!("bringup: {name} exited ({status})");
                 }
             }
             Ok(_) => {}
             Err(_) => {
-                eprintln!("bringup: {name} did not stop within 5 s; killing it");
+                nodes::eprint_line!("bringup: {name} did not stop within 5 s; killing it");
                 let _ = c.kill().await;
             }
         }

@@ -57,10 +57,10 @@ async fn run() -> Result<(), NodeError> {
                     wrench: Wrench::default(),
                 };
                 if let Err(e) = publisher.publish(msg) {
-                    eprintln!("publish {k}: {e:?}");
+                    nodes::eprint_line!("publish {k}: {e:?}");
                 }
             }
-            eprintln!(
+            nodes::eprint_line!(
                 "sent {n} messages in {:.3} s",
                 start.elapsed().as_secs_f64()
             );

@@ -226,7 +226,7 @@ async fn run() -> Result<(), NodeError> {
             effort: vec![*load.lock().unwrap()],
         };
         if let Err(e) = joint_pub.publish(msg) {
-            eprintln!("stage/joint_states: {e:?}");
+            nodes::eprint_line!("stage/joint_states: {e:?}");
         }
     }
 }

@@ -111,7 +111,7 @@ async fn run() -> Result<(), NodeError> {
             variance: 0.0,
         };
         if let Err(e) = pressure_pub.publish(msg) {
-            eprintln!("vacuum/pressure: {e:?}");
+            nodes::eprint_line!("vacuum/pressure: {e:?}");
         }
     }
 }
