@@ -30,6 +30,10 @@ pub type TriggerClient = ros2_client::Client<
     Wire<msgs::std_srvs::TriggerRequest>,
     Wire<msgs::std_srvs::TriggerResponse>,
 >;
+pub type SetBoolClient = ros2_client::Client<
+    Wire<msgs::std_srvs::SetBoolRequest>,
+    Wire<msgs::std_srvs::SetBoolResponse>,
+>;
 pub type SetBoolServer =
     Server<Wire<msgs::std_srvs::SetBoolRequest>, Wire<msgs::std_srvs::SetBoolResponse>>;
 

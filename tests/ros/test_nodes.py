@@ -672,7 +672,7 @@ def test_a_node_stopped_with_sigint_releases_its_peers_at_once(ros, start_suite)
     ns = "/sigint"
     remap = [f"/clock:={ns}/clock"]
     # The simulation runs without controllers, so no lockstep round trips hold its clock back:
-    # it ticks at its real-time 1 kHz on any host this suite runs on. With the two controllers
+    # it ticks at its real-time 1 kHz (the analytic plant costs nothing). With the two controllers
     # a slow CI host once reached 182 Hz, at which a stale window fills in 45 s, too close to
     # the 50 s lease that drops a stale reader anyway for a stall to show.
     start_suite(ns=ns, nodes=["gripper_sim"], remaps=remap)

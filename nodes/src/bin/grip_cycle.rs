@@ -34,7 +34,7 @@ use msgs::trajectory_msgs::{JointTrajectory, JointTrajectoryPoint};
 use nodes::params::{Kind, ParamSpec, Values};
 use nodes::ros::{
     call, call_trigger, header, on_message, serve, trigger_response, LogLevel, NodeBuilder,
-    RosNode, TriggerClient,
+    RosNode, SetBoolClient, TriggerClient,
 };
 use nodes::{qos, NodeError};
 
@@ -167,10 +167,7 @@ struct Cycle {
     tare: TriggerClient,
     reset_peak: TriggerClient,
     stage_stop: TriggerClient,
-    sim_pause: ros2_client::Client<
-        nodes::ros::Wire<SetBoolRequest>,
-        nodes::ros::Wire<msgs::std_srvs::SetBoolResponse>,
-    >,
+    sim_pause: SetBoolClient,
 }
 
 fn main() {

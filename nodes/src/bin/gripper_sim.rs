@@ -105,7 +105,7 @@ fn specs() -> Vec<ParamSpec> {
         ParamSpec::boolean(
             "start_paused",
             false,
-            "Start with the clock held at t = 0 (published once, so the controllers answer it) until sim/pause false, which grip_cycle sends with resume_sim: a cycle then starts at the same sim time and from the same plant state every run",
+            "Start with the clock held at t = 0 (the held time published once a second, so the controllers answer it) until sim/pause false, which grip_cycle sends with resume_sim: a cycle then starts at the same sim time and from the same plant state every run",
         )
         .read_only(),
         ParamSpec::optional_string(
