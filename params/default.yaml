@@ -45,7 +45,7 @@ grip_cycle:
     release_window: 0.01          # s
     start_position: -0.005        # m
     lead_time: 0.005              # s
-    command_confirm_time: 0.05    # s of sim time before an unanswered stage trajectory is re-sent
-    command_attempts: 3           # sends of one trajectory before the cycle fails
+    command_confirm_time: 0.05    # s of sim time before an unanswered stage trajectory is re-sent (each further wait twice the last)
+    command_attempts: 6           # sends of one trajectory before the cycle fails (0.05 + 0.1 + ... + 1.6 = 3.15 s of waits)
     ready_timeout: 900.0          # s of wall time to wait for the simulation at the start
     service_timeout: 5.0          # s of wall time

@@ -572,18 +572,60 @@ def test_a_lost_stage_trajectory_is_re_sent_and_one_never_acted_on_fails_the_cyc
 
     lossy, sent = cycle(1)
     assert lossy.success, lossy.message
-    assert stage["dropped"] == 1 and len(sent) == 2 and sent[1] > sent[0], stage["got"]
+    # The re-send is stamped zero: the stage starts it on receipt, so it cannot be late.
+    assert stage["dropped"] == 1 and len(sent) == 2 and sent[0] > 0.0 and sent[1] == 0.0, stage["got"]
     clean, sent = cycle(0)
     assert clean.success and len(sent) == 1, (clean.message, stage["got"])
     print(f"holding force with one trajectory re-sent {holding_force(lossy):.6f} N, none lost {holding_force(clean):.6f} N")
     assert holding_force(lossy) == pytest.approx(holding_force(clean), rel=0.02) and holding_force(clean) > 10.0
     never, sent = cycle(1000)
-    assert not never.success and len(sent) == 3, (never.message, stage["got"])
-    assert "stage/joint_trajectory" in never.message and "3 sends" in never.message, never.message
+    assert not never.success and len(sent) == 6, (never.message, stage["got"])
+    assert "stage/joint_trajectory" in never.message and "6 sends over 3.150 s" in never.message, never.message
     for s in subs:
         ros.destroy_subscription(s)
     ros.destroy_publisher(joints)
     ros.destroy_service(stop)
+
+
+def test_a_trajectory_that_arrives_late_is_re_sent_to_start_on_receipt(ros, start_suite):
+    """grip_cycle reads a clock 0.5 s behind the simulation's, as a loaded host's /clock
+    subscriber can lag (measured with two CPU hogs: a trajectory stamped now + 5 ms reached the
+    stage 160 ms past its stamp; CI once failed a cycle so). Every trajectory it stamps
+    lead_time ahead then ends in the past for the stage, which refuses it, as
+    joint_trajectory_controller would. The re-send is stamped zero (start on receipt): the
+    stage takes it and the cycle completes with the holding force of an unlagged cycle."""
+    ns, lag = "/late_stage", 0.5
+    others = [n for n in NODES if n != "grip_cycle"]
+    start_suite(ns=ns, nodes=others, remaps=[f"/clock:={ns}/clock"])
+    start_suite(ns=ns, nodes=["grip_cycle"], remaps=[f"/clock:={ns}/lagged_clock"])
+    wait_for_nodes(ros, ns, NODES)
+    lagged = ros.create_publisher(Clock, f"{ns}/lagged_clock", 10)
+    secs = lambda t: t.sec + t.nanosec * 1e-9
+
+    def on_clock(m):
+        t = secs(m.clock) - lag
+        if t > 0.0:
+            out = Clock()
+            out.clock.sec, out.clock.nanosec = int(t), int(round((t - int(t)) * 1e9)) % 1_000_000_000
+            lagged.publish(out)
+
+    stamps = []
+    subs = [ros.create_subscription(Clock, f"{ns}/clock", on_clock, 10),
+            ros.create_subscription(JointTrajectory, f"{ns}/stage/joint_trajectory",
+                                    lambda m: stamps.append((round(secs(m.header.stamp), 4), m.points[0].positions[0])), 10)]
+    spin_until(ros, lambda: lagged.get_subscription_count() >= 1, 20.0, "grip_cycle reading the lagged clock")
+    spin_for(ros, 3.5)  # past the asymmetric discovery gap, both ways
+    r = run_cycle(ros, ns)
+    immersion = [t for t, z in stamps if z == 0.015]
+    pull = [t for t, z in stamps if z == 0.015 - 0.03]
+    print(f"  trajectory stamps (s, target m): {stamps}")
+    assert r.success, r.message
+    assert len(immersion) == 2 and immersion[0] > 0.0 and immersion[1] == 0.0, stamps
+    assert len(pull) == 2 and pull[0] > 0.0 and pull[1] == 0.0, stamps
+    assert holding_force(r) == pytest.approx(13.947, rel=0.02), r.message
+    for s in subs:
+        ros.destroy_subscription(s)
+    ros.destroy_publisher(lagged)
 
 
 def test_the_force_estimator_filters_detects_contact_and_reports_a_release(ros, start_suite):

@@ -12,7 +12,8 @@
 //! range (an overlap beyond the scene's limit; `valid: true` otherwise). All waits are in sim time; trajectories are stamped `lead_time` ahead so the stage
 //! follows them in the simulation's own time. Every move the cycle waits on is confirmed: a
 //! stage that has not moved toward the target `command_confirm_time` after the trajectory was
-//! due gets it again, planned from now (at most `command_attempts` sends, then the cycle fails).
+//! due gets it again, stamped to start on receipt so it cannot arrive late, with each further
+//! wait twice the one before (at most `command_attempts` sends, then the cycle fails).
 //!
 //! `grip` / `release` (Trigger) are the robot-stack verbs: jam (evacuate, wait
 //! `evacuation_time`; the phase stays `evacuation` while held) and unjam (vent, back to `idle`).
@@ -85,11 +86,11 @@ fn specs() -> Vec<ParamSpec> {
             "command_confirm_time",
             0.05,
             Kind::positive_up_to(0.0, 10.0),
-            "A stage that has not left its position this long after a trajectory was due did not get it (or refused it): the trajectory is planned again from now and re-sent, s of sim time",
+            "A stage that has not left its position this long after a trajectory was due did not get it (or refused it as late): the trajectory is re-sent to start on receipt, and each further wait is twice the one before, s of sim time",
         ),
         ParamSpec::integer(
             "command_attempts",
-            3,
+            6,
             1,
             100,
             "Most sends of one stage trajectory before the cycle fails",
@@ -124,6 +125,15 @@ fn cross_check(v: &Values) -> Result<(), String> {
         ));
     }
     Ok(())
+}
+
+/// When a trajectory starts (its header stamp).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// `lead_time` after now: the motion is the same in sim time however fast the host.
+    Ahead,
+    /// Stamp zero: the stage starts it when it arrives (a trajectory cannot then be late).
+    OnReceipt,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -417,13 +427,17 @@ impl Cycle {
     /// returns the time the move ends, s.
     ///
     /// A command is a single sample on a reliable volatile topic, so it can be lost for good in
-    /// the discovery gap of a freshly started peer (DESIGN.md section 4; seen once in CI: two
-    /// grippers started together, the second one's immersion trajectory never arrived) or
-    /// arrive after it was due and be refused. A stage still at its position
-    /// `command_confirm_time` after the trajectory was due to start did not take it: the
-    /// trajectory is planned again from now and re-sent, at most `command_attempts` sends in
-    /// all. A re-sent trajectory has the same speed, so the motion it gives is the planned one,
-    /// only later.
+    /// the discovery gap of a freshly started peer (DESIGN.md section 4), or arrive after it was
+    /// due and be refused as ending in the past (as joint_trajectory_controller refuses one):
+    /// on a loaded host this node's `/clock` and the stage's drift apart by more than
+    /// `lead_time` (measured with two CPU hogs: the stage received a trajectory stamped
+    /// now + 5 ms at 160 ms past its stamp, and refused all three sends; seen once in CI). A
+    /// stage still at its position `command_confirm_time` after the trajectory was due to start
+    /// did not take it: the trajectory is planned again and re-sent, at most `command_attempts`
+    /// sends in all. A re-send is stamped zero, "start on receipt", so it cannot be late, and
+    /// each wait is twice the one before (0.05, 0.1, ... 1.6 s, 3.15 s in all, by default), so a slow delivery is
+    /// waited for rather than sent over. A re-sent trajectory has the same speed, so the motion
+    /// it gives is the planned one, only later.
     async fn move_confirmed(&self, target: f64, speed: f64, deadline: f64) -> Result<f64, String> {
         self.move_confirmed_then(target, speed, deadline, false)
             .await
@@ -448,15 +462,17 @@ impl Cycle {
             return Ok(end); // already there: nothing to confirm
         }
         let attempts = v.i64("command_attempts");
-        let confirm = v.f64("command_confirm_time");
         let toward = (target - from).signum();
         let moved = |s: &State| (s.stage_z - from) * toward > 1e-9;
+        let mut confirm = v.f64("command_confirm_time");
         let mut due = start;
         let mut end = end;
+        let mut waited = 0.0;
         for sent in 1..=attempts {
             if self.wait(due + confirm, deadline, moved).await? {
                 return Ok(end);
             }
+            waited += confirm;
             if sent == attempts {
                 break;
             }
@@ -464,14 +480,16 @@ impl Cycle {
                 LogLevel::Warn,
                 &format!(
                     "the stage did not act on the trajectory to {target} m within {confirm} s of its start \
-                     (send {sent} of {attempts}): planning it again from now and re-sending"
+                     (send {sent} of {attempts}): re-sending it to start on receipt"
                 ),
             );
-            (due, end) = self.move_to(target, speed)?;
+            (due, end) = self.send_trajectory(target, speed, Start::OnReceipt)?;
+            confirm *= 2.0;
         }
         Err(format!(
             "the stage did not act on stage/joint_trajectory to {target} m in {attempts} sends \
-             (it stayed at {from} m; is stage_controller subscribed? a refusal's reason is on /rosout)"
+             over {waited:.3} s (it stayed at {from} m; is stage_controller subscribed? a refusal's \
+             reason is on /rosout)"
         ))
     }
 
@@ -501,18 +519,29 @@ impl Cycle {
     /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), starting
     /// `lead_time` from now; returns the times it starts and ends, s.
     fn move_to(&self, target: f64, speed: f64) -> Result<(f64, f64), String> {
+        self.send_trajectory(target, speed, Start::Ahead)
+    }
+
+    /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), stamped
+    /// as `when` says; returns the times it starts and ends as this node's clock sees them, s
+    /// (for [`Start::OnReceipt`], the earliest: the stage starts it when it arrives).
+    fn send_trajectory(&self, target: f64, speed: f64, when: Start) -> Result<(f64, f64), String> {
         let v = self.values();
         let z = self.state.lock().unwrap().stage_z;
         if !z.is_finite() {
             return Err("no stage/joint_states received: is stage_controller running?".into());
         }
-        let start = self.node.now() + v.f64("lead_time");
+        let now = self.node.now();
+        let (start, stamp) = match when {
+            Start::Ahead => {
+                let start = now + v.f64("lead_time");
+                (start, msgs::builtin_interfaces::Time::from_seconds(start))
+            }
+            Start::OnReceipt => (now, msgs::builtin_interfaces::Time::default()),
+        };
         let duration = ((target - z).abs() / speed).max(1e-6);
         let msg = JointTrajectory {
-            header: header(
-                &msgs::builtin_interfaces::Time::from_seconds(start),
-                "gripper",
-            ),
+            header: header(&stamp, "gripper"),
             joint_names: vec!["stage_z".into()],
             points: vec![JointTrajectoryPoint {
                 positions: vec![target],
