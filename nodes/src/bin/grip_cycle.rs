@@ -435,9 +435,9 @@ impl Cycle {
     /// stage still at its position `command_confirm_time` after the trajectory was due to start
     /// did not take it: the trajectory is planned again and re-sent, at most `command_attempts`
     /// sends in all. A re-send is stamped zero, "start on receipt", so it cannot be late, and
-    /// each wait is twice the one before (0.05, 0.1, ... 1.6 s, 3.15 s in all, by default), so a slow delivery is
-    /// waited for rather than sent over. A re-sent trajectory has the same speed, so the motion
-    /// it gives is the planned one, only later.
+    /// each wait is twice the one before (by default 0.05, 0.1, ... 1.6 s: 3.15 s in all), so a
+    /// slow delivery is waited for rather than sent over. A re-sent trajectory has the same
+    /// speed, so the motion it gives is the planned one, only later.
     async fn move_confirmed(&self, target: f64, speed: f64, deadline: f64) -> Result<f64, String> {
         self.move_confirmed_then(target, speed, deadline, false)
             .await
@@ -454,7 +454,7 @@ impl Cycle {
     ) -> Result<f64, String> {
         let v = self.values();
         let from = self.state.lock().unwrap().stage_z;
-        let (start, end) = self.move_to(target, speed)?;
+        let (start, end) = self.send_trajectory(target, speed, Start::Ahead)?;
         if resume {
             self.resume_sim().await?;
         }
@@ -517,12 +517,6 @@ impl Cycle {
     }
 
     /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), starting
-    /// `lead_time` from now; returns the times it starts and ends, s.
-    fn move_to(&self, target: f64, speed: f64) -> Result<(f64, f64), String> {
-        self.send_trajectory(target, speed, Start::Ahead)
-    }
-
-    /// Sends a trajectory from the stage's position to `target` (m) at `speed` (m/s), stamped
     /// as `when` says; returns the times it starts and ends as this node's clock sees them, s
     /// (for [`Start::OnReceipt`], the earliest: the stage starts it when it arrives).
     fn send_trajectory(&self, target: f64, speed: f64, when: Start) -> Result<(f64, f64), String> {
@@ -719,7 +713,7 @@ impl Cycle {
         };
         mark("done", self);
         self.call(&self.vent, "vacuum/vent").await?;
-        self.move_to(start, v.f64("pull_speed"))?; // confirmed by the next cycle's first move
+        self.send_trajectory(start, v.f64("pull_speed"), Start::Ahead)?; // confirmed by the next cycle's first move
         Ok(format!(
             "holding_force_n: {peak:.9}; valid: {}; released: {}; first contact: {}; phases: {}",
             !invalid,
