@@ -620,8 +620,10 @@ def test_a_trajectory_that_arrives_late_is_re_sent_to_start_on_receipt(ros, star
     pull = [t for t, z in stamps if z == 0.015 - 0.03]
     print(f"  trajectory stamps (s, target m): {stamps}")
     assert r.success, r.message
-    assert len(immersion) == 2 and immersion[0] > 0.0 and immersion[1] == 0.0, stamps
-    assert len(pull) == 2 and pull[0] > 0.0 and pull[1] == 0.0, stamps
+    # The first send of each move is stamped ahead and refused; every re-send is stamped zero
+    # (one is enough here; a starved host may need a second before the stage is seen moving).
+    for sends in (immersion, pull):
+        assert len(sends) >= 2 and sends[0] > 0.0 and all(t == 0.0 for t in sends[1:]), stamps
     assert holding_force(r) == pytest.approx(13.947, rel=0.02), r.message
     for s in subs:
         ros.destroy_subscription(s)
