@@ -113,6 +113,11 @@ def run_cycle(ros, ns="/gripper", timeout=60.0):
     return r
 
 
+def secs(t):
+    """A builtin_interfaces/Time as seconds."""
+    return t.sec + t.nanosec * 1e-9
+
+
 def holding_force(reply):
     m = re.search(r"holding_force_n: ([-0-9.eE+]+)", reply.message)
     assert m, reply.message
@@ -523,7 +528,6 @@ def test_a_lost_stage_trajectory_is_re_sent_and_one_never_acted_on_fails_the_cyc
     start_suite(ns=ns, nodes=[n for n in NODES if n != "stage_controller"], remaps=[f"/clock:={ns}/clock"])
     wait_for_nodes(ros, ns, [n for n in NODES if n != "stage_controller"])
     stage = {"z": -0.005, "v": 0.0, "now": 0.0, "plan": None, "drop": 0, "got": [], "dropped": 0}
-    secs = lambda t: t.sec + t.nanosec * 1e-9
 
     def on_trajectory(m):
         t0, p = secs(m.header.stamp), m.points[0]
@@ -594,19 +598,18 @@ def test_a_trajectory_that_arrives_late_is_re_sent_to_start_on_receipt(ros, star
     lead_time ahead then ends in the past for the stage, which refuses it, as
     joint_trajectory_controller would. The re-send is stamped zero (start on receipt): the
     stage takes it and the cycle completes with the holding force of an unlagged cycle."""
-    ns, lag = "/late_stage", 0.5
+    ns, lag_ns = "/late_stage", 500_000_000
     others = [n for n in NODES if n != "grip_cycle"]
     start_suite(ns=ns, nodes=others, remaps=[f"/clock:={ns}/clock"])
     start_suite(ns=ns, nodes=["grip_cycle"], remaps=[f"/clock:={ns}/lagged_clock"])
     wait_for_nodes(ros, ns, NODES)
     lagged = ros.create_publisher(Clock, f"{ns}/lagged_clock", 10)
-    secs = lambda t: t.sec + t.nanosec * 1e-9
 
     def on_clock(m):
-        t = secs(m.clock) - lag
-        if t > 0.0:
+        t_ns = m.clock.sec * 1_000_000_000 + m.clock.nanosec - lag_ns  # exact: no rounding
+        if t_ns > 0:
             out = Clock()
-            out.clock.sec, out.clock.nanosec = int(t), int(round((t - int(t)) * 1e9)) % 1_000_000_000
+            out.clock.sec, out.clock.nanosec = divmod(t_ns, 1_000_000_000)
             lagged.publish(out)
 
     stamps = []

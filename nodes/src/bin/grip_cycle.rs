@@ -713,7 +713,8 @@ impl Cycle {
         };
         mark("done", self);
         self.call(&self.vent, "vacuum/vent").await?;
-        self.send_trajectory(start, v.f64("pull_speed"), Start::Ahead)?; // confirmed by the next cycle's first move
+        // Back to the start; confirmed by the next cycle's first move.
+        self.send_trajectory(start, v.f64("pull_speed"), Start::Ahead)?;
         Ok(format!(
             "holding_force_n: {peak:.9}; valid: {}; released: {}; first contact: {}; phases: {}",
             !invalid,
