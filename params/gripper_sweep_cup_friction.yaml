@@ -17,9 +17,10 @@ gripper_sim:
         poisson_ratio: 0.245
         restitution: 0.5
         friction: 0.5                 # EPS on EPS (params/gripper_eps_cup.yaml); Table 1: 0.16
-        # Not given by the paper. Glass-like: the step scales as sqrt(rho / E), and the quasi-static
-        # holding force does not depend on the density beyond the fill's weight (0.1 N per
-        # 1000 kg/m^3 at full resolution), so a lighter grain would only cost steps at high E.
+        # Not given by the paper. Glass-like. The density does matter: with EPS's 30 kg/m^3
+        # (params/gripper_sweep_cup_friction_light.yaml) the same packings hold 78 % more at
+        # 1e7 Pa and 48 % more at 1e8 (README, "The slope range with EPS's density"), and a
+        # lighter grain costs steps at every E, since the step scales as sqrt(rho / E).
         density: 2500.0               # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926

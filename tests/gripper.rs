@@ -488,6 +488,20 @@ fn the_light_sweep_scene_is_the_cup_sweep_with_eps_density() {
     assert_eq!(heavy, light, "the cup sweep with 30 kg/m^3");
 }
 
+#[test]
+fn the_light_table_1_sweep_scene_is_the_cup_sweep_with_eps_density() {
+    let mut heavy = scene("gripper_sweep_cup.yaml");
+    let light = scene("gripper_sweep_cup_light.yaml");
+    light.validate().expect("valid");
+    println!(
+        "grain density: heavy {} kg/m^3, light {} kg/m^3; friction {} (Table 1)",
+        heavy.grain.density, light.grain.density, light.grain.friction
+    );
+    assert_eq!((heavy.grain.density, heavy.grain.friction), (2500.0, 0.16));
+    heavy.grain.density = 30.0;
+    assert_eq!(heavy, light, "the Table 1 cup sweep with 30 kg/m^3");
+}
+
 /// The coarse cup scene holds the object, so its cycle has a profile at the holding force:
 /// the bands of that period sum to the holding force, and the lift is carried by friction
 /// beyond what the grains' own friction (0.5, EPS) could give, i.e. by the membrane's (1.16). (The

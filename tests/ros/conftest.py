@@ -206,11 +206,18 @@ def call(node, client, request, timeout=30.0):
 
 
 def wait_for_nodes(node, ns, names, timeout=20.0):
-    def present():
-        have = set(node.get_node_names_and_namespaces())
-        return all((n, ns) in have for n in names)
+    t0 = time.time()
 
-    spin_until(node, present, timeout, f"nodes {names} in {ns}")
+    def missing():
+        have = set(node.get_node_names_and_namespaces())
+        return [n for n in names if (n, ns) not in have]
+
+    spin_until(node, lambda: not missing(), timeout,
+               lambda: f"nodes {names} in {ns}; still missing {missing()} "
+                       f"(seen in {ns}: {sorted(n for n, s in node.get_node_names_and_namespaces() if s == ns)})")
+    waited = time.time() - t0
+    if waited > 5.0:
+        print(f"  nodes in {ns} seen after {waited:.1f} s")
 
 
 def wait_for_service_listed(node, name, timeout=20.0):

@@ -612,10 +612,11 @@ def test_a_trajectory_that_arrives_late_is_re_sent_to_start_on_receipt(ros, star
             out.clock.sec, out.clock.nanosec = divmod(t_ns, 1_000_000_000)
             lagged.publish(out)
 
-    stamps = []
+    stamps, stage_z = [], []
     subs = [ros.create_subscription(Clock, f"{ns}/clock", on_clock, 10),
             ros.create_subscription(JointTrajectory, f"{ns}/stage/joint_trajectory",
-                                    lambda m: stamps.append((round(secs(m.header.stamp), 4), m.points[0].positions[0])), 10)]
+                                    lambda m: stamps.append((round(secs(m.header.stamp), 4), m.points[0].positions[0])), 10),
+            ros.create_subscription(JointState, f"{ns}/stage/joint_states", lambda m: stage_z.append(m.position[0]), 100)]
     spin_until(ros, lambda: lagged.get_subscription_count() >= 1, 20.0, "grip_cycle reading the lagged clock")
     spin_for(ros, 3.5)  # past the asymmetric discovery gap, both ways
     r = run_cycle(ros, ns)
@@ -628,6 +629,11 @@ def test_a_trajectory_that_arrives_late_is_re_sent_to_start_on_receipt(ros, star
     for sends in (immersion, pull):
         assert len(sends) >= 2 and sends[0] > 0.0 and all(t == 0.0 for t in sends[1:]), stamps
     assert holding_force(r) == pytest.approx(13.947, rel=0.02), r.message
+    # The return to the start after the cycle is stamped zero too: stamped ahead, it would be
+    # refused as late and leave the stage at the pull's end (-0.015 m).
+    assert stamps[-1] == (0.0, -0.005), stamps
+    spin_until(ros, lambda: stage_z and abs(stage_z[-1] + 0.005) < 1e-6, 10.0, "the stage back at the start, -0.005 m")
+    print(f"  stage after the cycle: {stage_z[-1]:.6f} m")
     for s in subs:
         ros.destroy_subscription(s)
     ros.destroy_publisher(lagged)

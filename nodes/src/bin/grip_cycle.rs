@@ -713,8 +713,12 @@ impl Cycle {
         };
         mark("done", self);
         self.call(&self.vent, "vacuum/vent").await?;
-        // Back to the start; confirmed by the next cycle's first move.
-        self.send_trajectory(start, v.f64("pull_speed"), Start::Ahead)?;
+        // Back to the start, stamped to start on receipt: the measurement is over, so when it
+        // starts does not matter, and a trajectory stamped ahead of a lagging clock would be
+        // refused as late and leave the stage at the pull's end. Not waited for (at full
+        // fidelity the move takes a minute of wall time); the next cycle's first move confirms
+        // the stage is at the start.
+        self.send_trajectory(start, v.f64("pull_speed"), Start::OnReceipt)?;
         Ok(format!(
             "holding_force_n: {peak:.9}; valid: {}; released: {}; first contact: {}; phases: {}",
             !invalid,

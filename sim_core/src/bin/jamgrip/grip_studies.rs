@@ -445,12 +445,15 @@ pub fn grip(
         spec.validate()?;
     }
     // A directory holds the settled fills under their names, as gripper_sim's packing_dir.
-    let settled = settled.map(|path| match path.is_dir() {
-        true => path.join(settled_file::file_name(
-            &spec.at_fidelity(fidelity),
-            threads,
-        )),
-        false => path.to_path_buf(),
+    let settled = settled.map(|path| {
+        if path.is_dir() {
+            path.join(settled_file::file_name(
+                &spec.at_fidelity(fidelity),
+                threads,
+            ))
+        } else {
+            path.to_path_buf()
+        }
     });
     let (r, wall) = run_cycle_with(
         &spec,
