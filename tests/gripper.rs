@@ -473,33 +473,36 @@ fn the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach() {
     }
 }
 
-/// The light sweep scene is the cup sweep with EPS's density (30 kg/m^3), nothing else.
+/// The light sweep scenes are their heavy cup sweeps with EPS's density (30 kg/m^3), nothing
+/// else: at EPS's friction 0.5 and at Table 1's 0.16.
 #[test]
-fn the_light_sweep_scene_is_the_cup_sweep_with_eps_density() {
-    let mut heavy = scene("gripper_sweep_cup_friction.yaml");
-    let light = scene("gripper_sweep_cup_friction_light.yaml");
-    light.validate().expect("valid");
-    println!(
-        "grain density: heavy {} kg/m^3, light {} kg/m^3",
-        heavy.grain.density, light.grain.density
-    );
-    assert_eq!(heavy.grain.density, 2500.0);
-    heavy.grain.density = 30.0;
-    assert_eq!(heavy, light, "the cup sweep with 30 kg/m^3");
-}
-
-#[test]
-fn the_light_table_1_sweep_scene_is_the_cup_sweep_with_eps_density() {
-    let mut heavy = scene("gripper_sweep_cup.yaml");
-    let light = scene("gripper_sweep_cup_light.yaml");
-    light.validate().expect("valid");
-    println!(
-        "grain density: heavy {} kg/m^3, light {} kg/m^3; friction {} (Table 1)",
-        heavy.grain.density, light.grain.density, light.grain.friction
-    );
-    assert_eq!((heavy.grain.density, heavy.grain.friction), (2500.0, 0.16));
-    heavy.grain.density = 30.0;
-    assert_eq!(heavy, light, "the Table 1 cup sweep with 30 kg/m^3");
+fn the_light_sweep_scenes_are_the_cup_sweeps_with_eps_density() {
+    for (heavy, light, friction) in [
+        (
+            "gripper_sweep_cup_friction.yaml",
+            "gripper_sweep_cup_friction_light.yaml",
+            0.5,
+        ),
+        (
+            "gripper_sweep_cup.yaml",
+            "gripper_sweep_cup_light.yaml",
+            0.16,
+        ),
+    ] {
+        let mut base = scene(heavy);
+        let light_spec = scene(light);
+        light_spec.validate().expect("valid");
+        println!(
+            "{light}: grain density {} kg/m^3 ({heavy}: {}), friction {}",
+            light_spec.grain.density, base.grain.density, light_spec.grain.friction
+        );
+        assert_eq!(
+            (base.grain.density, base.grain.friction),
+            (2500.0, friction)
+        );
+        base.grain.density = 30.0;
+        assert_eq!(base, light_spec, "{heavy} with 30 kg/m^3");
+    }
 }
 
 /// The coarse cup scene holds the object, so its cycle has a profile at the holding force:
