@@ -328,6 +328,14 @@ enum Command {
         /// refused if --out/inputs.txt names another scene file, fidelity or point count.
         #[arg(long)]
         resume: bool,
+        /// Run only the sweep's moduli at or above this (Pa; the sweep's other cycles are not
+        /// run, and with --resume the ones data.csv has are kept).
+        #[arg(long)]
+        min_youngs: Option<f64>,
+        /// Run only the sweep's moduli at or below this (Pa): for example `--max-youngs 1e9`
+        /// leaves out the two stiffest, longest cycles of each packing.
+        #[arg(long)]
+        max_youngs: Option<f64>,
         /// Cycles run at once, each on --threads workers (2 jobs of 1 thread use two cores
         /// better than 1 job of 2 threads).
         #[arg(long, default_value_t = 1)]
@@ -489,12 +497,23 @@ fn main() -> ExitCode {
             packing_dir,
             plot_only,
             resume,
+            min_youngs,
+            max_youngs,
         } => gripper_level(&scene, fidelity).and_then(|f| {
             if plot_only {
                 return sweep_study::redraw_sweep(&out, f);
             }
             let runner = grip_studies::Runner::new(threads, jobs, packing_dir)?;
-            sweep_study::holding_force_sweep(&scene, f, points, seeds, resume, &runner, &out)
+            let plan = sweep_study::SweepPlan {
+                points,
+                seeds,
+                resume,
+                youngs_range: sweep_study::YoungsRange {
+                    min: min_youngs,
+                    max: max_youngs,
+                },
+            };
+            sweep_study::holding_force_sweep(&scene, f, plan, &runner, &out)
         }),
         Command::CounterpressureMap { out, resolution } => {
             studies::counterpressure_map(&out, resolution)

@@ -296,14 +296,19 @@ fn means_csv(means: &[ModulusMean], fit: Option<(f64, f64)>) -> String {
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct SweepReading {
     /// d ln F / d ln E between the means nearest 1e7 and 1e8 Pa; if either mean is 0, the
-    /// error holds the two (modulus, mean) pairs, Pa and N.
-    slope: Result<f64, [(f64, f64); 2]>,
+    /// error holds the two (modulus, mean) pairs, Pa and N. None when the table has no mean
+    /// within a factor of 2 of 1e7 or of 1e8 Pa (a sweep run in parts, `--min-youngs`).
+    slope: Option<Result<f64, [(f64, f64); 2]>>,
     /// Mean of the means above 1e8 Pa, N (None if there are none).
     plateau: Option<f64>,
 }
 
 /// The readings of `means` (None when there are none).
 fn sweep_reading(means: &[ModulusMean]) -> Option<SweepReading> {
+    if means.is_empty() {
+        return None;
+    }
+    // The mean nearest `target` Pa, if within a factor of 2 of it.
     let near = |target: f64| {
         means
             .iter()
@@ -313,14 +318,18 @@ fn sweep_reading(means: &[ModulusMean]) -> Option<SweepReading> {
                     .abs()
                     .total_cmp(&(y.youngs_modulus / target).ln().abs())
             })
+            .filter(|m| (m.youngs_modulus / target).ln().abs() < 2f64.ln())
             .map(|m| (m.youngs_modulus, m.mean))
     };
-    let ((e_lo, f_lo), (e_hi, f_hi)) = (near(1e7)?, near(1e8)?);
-    let slope = if f_lo > 0.0 && f_hi > 0.0 {
-        Ok((f_hi / f_lo).ln() / (e_hi / e_lo).ln())
-    } else {
-        Err([(e_lo, f_lo), (e_hi, f_hi)])
-    };
+    let slope = near(1e7)
+        .zip(near(1e8))
+        .map(|((e_lo, f_lo), (e_hi, f_hi))| {
+            if f_lo > 0.0 && f_hi > 0.0 {
+                Ok((f_hi / f_lo).ln() / (e_hi / e_lo).ln())
+            } else {
+                Err([(e_lo, f_lo), (e_hi, f_hi)])
+            }
+        });
     let above: Vec<f64> = means
         .iter()
         .filter(|m| m.youngs_modulus > 1.01e8)
@@ -340,6 +349,97 @@ pub fn redraw_sweep(out: &Path, fidelity: Fidelity) -> Res {
     Ok(())
 }
 
+/// Which cycles one `holding-force-sweep` run covers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepPlan {
+    /// Moduli of the whole sweep, log spaced over [1e6, 1e10] Pa (at least 9).
+    pub points: usize,
+    /// Packings per modulus: the scene's seed S to S + seeds - 1.
+    pub seeds: u64,
+    /// Keep the (modulus, seed) cycles `data.csv` already has.
+    pub resume: bool,
+    /// Run only the sweep's moduli inside this range; the others are neither run nor dropped.
+    pub youngs_range: YoungsRange,
+}
+
+/// A closed range of the granulate's Young's modulus, Pa (`--min-youngs`, `--max-youngs`). It
+/// picks which of the sweep's moduli one run adds: the sweep itself (its moduli, `inputs.txt`,
+/// the cycles `--resume` keeps) does not change, so a sweep can be run in parts, the cheap soft
+/// end first and the stiff end (the step scales as 1/sqrt(E)) when there is time for it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct YoungsRange {
+    /// Pa; None: from the softest modulus.
+    pub min: Option<f64>,
+    /// Pa; None: to the stiffest modulus.
+    pub max: Option<f64>,
+}
+
+impl YoungsRange {
+    /// Every modulus of the sweep.
+    pub const ALL: YoungsRange = YoungsRange {
+        min: None,
+        max: None,
+    };
+
+    /// Whether modulus `e` (Pa) is inside the range; the bounds are inclusive, to a relative
+    /// 1e-9, so a bound written as a sweep modulus (`1e9`) includes that modulus.
+    fn contains(&self, e: f64) -> bool {
+        self.min.is_none_or(|lo| e >= lo * (1.0 - 1e-9))
+            && self.max.is_none_or(|hi| e <= hi * (1.0 + 1e-9))
+    }
+
+    /// Refuses a bound that is not a finite positive modulus, a minimum above the maximum, and a
+    /// range that holds none of `moduli` (Pa), naming the option and the valid values.
+    fn check(&self, moduli: &[f64]) -> Result<(), String> {
+        for (name, bound) in [("--min-youngs", self.min), ("--max-youngs", self.max)] {
+            if let Some(v) = bound {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!(
+                        "{name} must be a finite modulus > 0 Pa (got {v:e})"
+                    ));
+                }
+            }
+        }
+        if let (Some(lo), Some(hi)) = (self.min, self.max) {
+            if lo > hi {
+                return Err(format!(
+                    "--min-youngs ({lo:e} Pa) must not exceed --max-youngs ({hi:e} Pa)"
+                ));
+            }
+        }
+        if !moduli.iter().any(|&e| self.contains(e)) {
+            let list: Vec<String> = moduli.iter().rev().map(|e| format!("{e:.3e}")).collect();
+            return Err(format!(
+                "--min-youngs/--max-youngs: the range [{}, {}] Pa holds none of the sweep's moduli ({} Pa)",
+                self.min.map_or("-".into(), |v| format!("{v:e}")),
+                self.max.map_or("-".into(), |v| format!("{v:e}")),
+                list.join(", ")
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The (modulus, seed) cycles a run adds: every pair of `moduli` (Pa, stiffest first) inside
+/// `range` and `seeds` that `kept` lacks, stiffest first, then by seed.
+fn cycles_to_run(
+    moduli: &[f64],
+    seeds: &[u64],
+    kept: &[SweepRow],
+    range: YoungsRange,
+) -> Vec<(f64, u64)> {
+    moduli
+        .iter()
+        .filter(|&&e| range.contains(e))
+        .flat_map(|&e| seeds.iter().map(move |&s| (e, s)))
+        .filter(|&(e, s)| {
+            !kept
+                .iter()
+                .any(|r| r.point.seed == Some(s) && same_modulus(r.point.youngs_modulus, e))
+        })
+        .collect()
+}
+
 /// The modulus of sweep point `k` of `points` (Pa): log spaced over [1e6, 1e10], the stiffest
 /// (the longest cycle) first.
 fn sweep_modulus(k: usize, points: usize) -> f64 {
@@ -357,23 +457,28 @@ fn sweep_modulus(k: usize, points: usize) -> f64 {
 pub fn holding_force_sweep(
     scene: &Path,
     fidelity: Fidelity,
-    points: usize,
-    seeds: u64,
-    resume: bool,
+    plan: SweepPlan,
     runner: &Runner,
     out: &Path,
 ) -> Res {
+    let SweepPlan {
+        points,
+        seeds,
+        resume,
+        youngs_range,
+    } = plan;
     if points < 9 {
         return Err(format!("--points must be at least 9 (got {points})").into());
     }
     if seeds == 0 {
         return Err("--seeds must be at least 1 (got 0)".into());
     }
+    let moduli: Vec<f64> = (0..points).map(|k| sweep_modulus(k, points)).collect();
+    youngs_range.check(&moduli)?;
     super::studies::create_dir(out)?;
     super::studies::register_font()?;
     let base = GripperSpec::load(scene)?.at_fidelity(fidelity);
     let seed_list: Vec<u64> = (base.seed..base.seed + seeds).collect();
-    let moduli: Vec<f64> = (0..points).map(|k| sweep_modulus(k, points)).collect();
     let started = Instant::now();
     let csv_path = out.join("data.csv");
     let inputs = inputs_of(
@@ -398,16 +503,7 @@ pub fn holding_force_sweep(
             csv_path.display()
         ));
     }
-    // Stiffest first, then by seed.
-    let tasks: Vec<(f64, u64)> = moduli
-        .iter()
-        .flat_map(|&e| seed_list.iter().map(move |&s| (e, s)))
-        .filter(|&(e, s)| {
-            !kept
-                .iter()
-                .any(|r| r.point.seed == Some(s) && same_modulus(r.point.youngs_modulus, e))
-        })
-        .collect();
+    let tasks = cycles_to_run(&moduli, &seed_list, &kept, youngs_range);
     let packing_seeds: Vec<u64> = seed_list
         .iter()
         .copied()
@@ -507,8 +603,12 @@ pub fn holding_force_sweep(
     }
     if let Some(reading) = sweep_reading(&means) {
         match reading.slope {
-            Ok(slope) => println!("loglog_slope_1e7_1e8: {slope:.4}"),
-            Err([(e_lo, f_lo), (e_hi, f_hi)]) => println!(
+            None => println!(
+                "loglog_slope_1e7_1e8: not read (data.csv has no modulus within a factor of 2 \
+                 of 1e7 Pa and of 1e8 Pa)"
+            ),
+            Some(Ok(slope)) => println!("loglog_slope_1e7_1e8: {slope:.4}"),
+            Some(Err([(e_lo, f_lo), (e_hi, f_hi)])) => println!(
                 "loglog_slope_1e7_1e8: undefined (holding force {f_lo:.4} N at E = {e_lo:.3e} \
                  Pa, {f_hi:.4} N at {e_hi:.3e} Pa)"
             ),
@@ -518,6 +618,16 @@ pub fn holding_force_sweep(
         }
     }
     println!("cycles_kept: {}", kept.len());
+    println!("cycles_run: {}", tasks.len());
+    // The sweep's cycles this run's range left out and data.csv still lacks.
+    let left = cycles_to_run(&moduli, &seed_list, &rows, YoungsRange::ALL);
+    if !left.is_empty() {
+        let list: Vec<String> = left
+            .iter()
+            .map(|(e, s)| format!("{e:.3e} Pa seed {s}"))
+            .collect();
+        println!("cycles_not_run: {} ({})", left.len(), list.join(", "));
+    }
     println!("sweep_wall_time_s: {:.1}", started.elapsed().as_secs_f64());
     println!("csv: {}", csv_path.display());
     println!("means: {}", out.join("means.csv").display());
@@ -758,14 +868,26 @@ mod tests {
         let reading = sweep_reading(&means).unwrap();
         println!("{reading:?}");
         // ln(0.7 / 6) / ln(10) = -0.93305...
-        let slope = reading.slope.unwrap();
+        let slope = reading.slope.unwrap().unwrap();
         assert!((slope - (0.7f64 / 6.0).log10()).abs() < 1e-12, "{slope}");
         assert!((reading.plateau.unwrap() - 0.2).abs() < 1e-12);
         // A zero mean at either end leaves the slope undefined and says where.
         let zero = modulus_means(&[point(1e7, 1, 0.0, true), point(1e8, 1, 0.5, true)]);
         let r = sweep_reading(&zero).unwrap();
-        assert_eq!(r.slope, Err([(1e7, 0.0), (1e8, 0.5)]));
+        assert_eq!(r.slope, Some(Err([(1e7, 0.0), (1e8, 0.5)])));
         assert_eq!(r.plateau, None);
+        // A table without 1e8 Pa (a sweep run in parts) has no slope, not one read off the
+        // nearest moduli (1e7 and 1e7, or 1e7 and 1e9); the plateau is read all the same.
+        let parts = modulus_means(&[
+            point(1e6, 1, 2.0, true),
+            point(1e7, 1, 1.0, true),
+            point(1e9, 1, 0.5, true),
+        ]);
+        let r = sweep_reading(&parts).unwrap();
+        println!("{r:?}");
+        assert_eq!(r.slope, None);
+        assert_eq!(r.plateau, Some(0.5));
+        assert_eq!(sweep_reading(&[]), None);
         let text = means_csv(&means, Some((1e7, 0.1)));
         println!("{text}");
         let lines: Vec<&str> = text.lines().collect();
@@ -844,7 +966,7 @@ mod tests {
             .collect();
         std::fs::write(&csv, format!("{SWEEP_HEADER}\n{}\n", all.join("\n"))).unwrap();
         let runner = Runner::new(1, 1, None).unwrap();
-        holding_force_sweep(&scene, Fidelity::Full, 9, 1, true, &runner, &dir).unwrap();
+        holding_force_sweep(&scene, Fidelity::Full, whole_sweep(1, true), &runner, &dir).unwrap();
         let table = std::fs::read_to_string(&csv).unwrap();
         let rows = read_sweep_points(&csv).unwrap();
         assert_eq!(rows.len(), 9);
@@ -859,19 +981,89 @@ mod tests {
             format!("{}\n# edited\n", std::fs::read_to_string(&scene).unwrap()),
         )
         .unwrap();
-        let e = holding_force_sweep(&scene, Fidelity::Full, 9, 1, true, &runner, &dir)
+        let e = holding_force_sweep(&scene, Fidelity::Full, whole_sweep(1, true), &runner, &dir)
             .unwrap_err()
             .to_string();
         println!("{e}");
         assert!(e.contains("other inputs"), "{e}");
         assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
         assert!(
-            holding_force_sweep(&scene, Fidelity::Full, 9, 0, true, &runner, &dir)
+            holding_force_sweep(&scene, Fidelity::Full, whole_sweep(0, true), &runner, &dir)
                 .unwrap_err()
                 .to_string()
                 .contains("--seeds must be at least 1")
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The whole 9-point sweep on `seeds` packings.
+    fn whole_sweep(seeds: u64, resume: bool) -> SweepPlan {
+        SweepPlan {
+            points: 9,
+            seeds,
+            resume,
+            youngs_range: YoungsRange::ALL,
+        }
+    }
+
+    #[test]
+    fn a_modulus_range_picks_sweep_moduli_and_bad_bounds_are_refused_by_name() {
+        let moduli: Vec<f64> = (0..9).map(|k| sweep_modulus(k, 9)).collect();
+        let range = |min, max| YoungsRange { min, max };
+        // Inclusive bounds, to a relative 1e-9: a bound written as a sweep modulus takes it.
+        let soft = cycles_to_run(&moduli, &[1, 2], &[], range(None, Some(1e7)));
+        let picked: Vec<String> = soft.iter().map(|(e, s)| format!("{e:.3e}/{s}")).collect();
+        println!("E <= 1e7: {picked:?}");
+        assert_eq!(soft.len(), 6);
+        assert!(soft.iter().all(|(e, _)| *e <= 1e7 * (1.0 + 1e-12)));
+        assert_eq!(soft[0], (1e7, 1));
+        let middle = cycles_to_run(&moduli, &[1], &[], range(Some(3.2e7), Some(3.2e8)));
+        assert_eq!(middle.len(), 2, "{middle:?}"); // 1e8 and 3.16e8, not 3.16e7 < 3.2e7
+        assert_eq!(cycles_to_run(&moduli, &[1], &[], YoungsRange::ALL).len(), 9);
+        assert!(range(Some(1e6), Some(1e10)).check(&moduli).is_ok());
+        for (bad, option) in [
+            (range(Some(f64::NAN), None), "--min-youngs"),
+            (range(None, Some(-1e9)), "--max-youngs"),
+            (range(None, Some(f64::INFINITY)), "--max-youngs"),
+            (range(Some(0.0), None), "--min-youngs"),
+        ] {
+            let e = bad.check(&moduli).unwrap_err();
+            println!("{e}");
+            assert!(
+                e.starts_with(option) && e.contains("finite modulus > 0 Pa"),
+                "{e}"
+            );
+        }
+        let e = range(Some(1e9), Some(1e8)).check(&moduli).unwrap_err();
+        println!("{e}");
+        assert!(
+            e.contains("--min-youngs (1e9 Pa) must not exceed --max-youngs (1e8 Pa)"),
+            "{e}"
+        );
+        let e = range(Some(4e6), Some(9e6)).check(&moduli).unwrap_err();
+        println!("{e}");
+        assert!(
+            e.contains("holds none of the sweep's moduli") && e.contains("3.162e6"),
+            "{e}"
+        );
+        // Refused before anything is written.
+        let dir = std::env::temp_dir().join(format!("jamgrip-sweep-range-{}", std::process::id()));
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let plan = SweepPlan {
+            youngs_range: range(Some(4e6), Some(9e6)),
+            ..whole_sweep(1, false)
+        };
+        let runner = Runner::new(1, 1, None).unwrap();
+        let e = holding_force_sweep(
+            &root.join("params/gripper_sweep.yaml"),
+            Fidelity::Coarse,
+            plan,
+            &runner,
+            &dir,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("holds none"), "{e}");
+        assert!(!dir.exists());
     }
 
     /// The lines of a sweep table without the wall-time and fit columns (the wall time differs
@@ -914,8 +1106,22 @@ mod tests {
         std::fs::write(&seed2, text.replace("      seed: 1\n", "      seed: 2\n")).unwrap();
         let runner = Runner::new(1, 2, None).unwrap();
         let t0 = Instant::now();
-        holding_force_sweep(&scene, Fidelity::Coarse, 9, 2, false, &runner, &both).unwrap();
-        holding_force_sweep(&seed2, Fidelity::Coarse, 9, 1, false, &runner, &second).unwrap();
+        holding_force_sweep(
+            &scene,
+            Fidelity::Coarse,
+            whole_sweep(2, false),
+            &runner,
+            &both,
+        )
+        .unwrap();
+        holding_force_sweep(
+            &seed2,
+            Fidelity::Coarse,
+            whole_sweep(1, false),
+            &runner,
+            &second,
+        )
+        .unwrap();
         let table = std::fs::read_to_string(both.join("data.csv")).unwrap();
         println!("{table}");
         assert_eq!(table.lines().count(), 19);
@@ -932,7 +1138,14 @@ mod tests {
             .collect();
         std::fs::write(resumed.join("data.csv"), kept.join("\n") + "\n").unwrap();
         std::fs::copy(both.join("inputs.txt"), resumed.join("inputs.txt")).unwrap();
-        holding_force_sweep(&scene, Fidelity::Coarse, 9, 2, true, &runner, &resumed).unwrap();
+        holding_force_sweep(
+            &scene,
+            Fidelity::Coarse,
+            whole_sweep(2, true),
+            &runner,
+            &resumed,
+        )
+        .unwrap();
         let again = std::fs::read_to_string(resumed.join("data.csv")).unwrap();
         assert_eq!(cycle_fields(&again, None), cycle_fields(&table, None));
         // The kept cycles' lines are verbatim, wall time included (the fit is the same: the
@@ -944,8 +1157,46 @@ mod tests {
             std::fs::read_to_string(resumed.join("means.csv")).unwrap(),
             std::fs::read_to_string(both.join("means.csv")).unwrap()
         );
+        // In parts: the soft end (E <= 1e7 Pa) first, then with --resume the stiff end
+        // (E >= 1e9 Pa). Each part runs only its moduli, the second keeps the first's cycles,
+        // and together they are the unbroken sweep's cycles at those moduli.
+        let parts = dir.join("parts");
+        let soft = SweepPlan {
+            youngs_range: YoungsRange {
+                min: None,
+                max: Some(1e7),
+            },
+            ..whole_sweep(2, false)
+        };
+        holding_force_sweep(&scene, Fidelity::Coarse, soft, &runner, &parts).unwrap();
+        let first = std::fs::read_to_string(parts.join("data.csv")).unwrap();
+        assert_eq!(first.lines().count(), 7, "{first}");
+        let stiff = SweepPlan {
+            youngs_range: YoungsRange {
+                min: Some(1e9),
+                max: None,
+            },
+            ..whole_sweep(2, true)
+        };
+        holding_force_sweep(&scene, Fidelity::Coarse, stiff, &runner, &parts).unwrap();
+        let second = std::fs::read_to_string(parts.join("data.csv")).unwrap();
+        println!("{second}");
+        let mut got = cycle_fields(&second, None);
+        let mut want: Vec<String> = cycle_fields(&table, None)
+            .into_iter()
+            .filter(|l| {
+                let e: f64 = l.split(',').next().unwrap().parse().unwrap();
+                e <= 1e7 * (1.0 + 1e-9) || e >= 1e9 * (1.0 - 1e-9)
+            })
+            .collect();
+        got.sort();
+        want.sort();
+        assert_eq!(got.len(), 12);
+        assert_eq!(got, want);
+        let first_cycles = cycle_fields(&first, None);
+        assert!(first_cycles.iter().all(|l| got.contains(l)));
         println!(
-            "wall time of the three sweeps: {:.1} s",
+            "wall time of the five sweeps: {:.1} s",
             t0.elapsed().as_secs_f64()
         );
         std::fs::remove_dir_all(&dir).unwrap();
