@@ -27,6 +27,16 @@ pub fn recording() -> QosProfile {
     reliable(1000)
 }
 
+/// The bag recorder's subscriptions to latched state: reliable, transient-local (so a recorder
+/// started after a writer still gets its latest sample), depth 100. What a late-joining
+/// recorder is sent is the writer's KEEP_LAST(1), the latest phase only; the depth is the
+/// reader's own history, so that two samples that reach it before the recorder takes them
+/// (a phase change right after a repaired one) are both recorded, where a depth-1 reader keeps
+/// the second only. The bag's `offered_qos_profiles` still records the publishers' depth 1.
+pub fn recording_latched() -> QosProfile {
+    latched().history(History::KeepLast { depth: 100 })
+}
+
 /// Commands (stage targets, trajectories): reliable, depth 10 (rclpy's default).
 pub fn command() -> QosProfile {
     reliable(10)
@@ -107,8 +117,15 @@ mod late_joiner_tests {
         got
     }
 
-    /// What an early and a late reader receive of `1..=5` written with `writer_qos`.
-    fn late_joiner_receives(domain: u16, writer_qos: super::QosProfile) -> (Vec<u32>, Vec<u32>) {
+    /// What an early and a late reader, both with `reader_qos`, receive of `1..=5` written with
+    /// `writer_qos`. The early reader takes as the samples arrive, or, `early_takes_late`, only
+    /// once all five are acknowledged (a reader whose task was busy).
+    fn late_joiner_receives(
+        domain: u16,
+        writer_qos: super::QosProfile,
+        reader_qos: rustdds::QosPolicies,
+        early_takes_late: bool,
+    ) -> (Vec<u32>, Vec<u32>) {
         let wp = DomainParticipant::new(domain).expect("writer participant");
         let rp = DomainParticipant::new(domain).expect("reader participant");
         let topic_name = format!("late_joiner_{domain}");
@@ -126,9 +143,9 @@ mod late_joiner_tests {
             .unwrap();
         // A reader present from the start, keeping everything: the samples are delivered and
         // acknowledged while it listens, as the suite's own subscribers do.
-        let subscriber = rp.create_subscriber(&qos(History::KeepAll)).unwrap();
+        let subscriber = rp.create_subscriber(&reader_qos).unwrap();
         let mut early: Reader = subscriber
-            .create_datareader_no_key_cdr(&rt, Some(qos(History::KeepAll)))
+            .create_datareader_no_key_cdr(&rt, Some(reader_qos.clone()))
             .unwrap();
         let t0 = Instant::now();
         let mut matched = false;
@@ -143,13 +160,22 @@ mod late_joiner_tests {
         for v in 1..=5u32 {
             writer.write(v, None).unwrap();
         }
-        let early_got = collect(&mut early, |g| g.len() >= 5, Duration::from_secs(5));
+        let mut early_got = if early_takes_late {
+            Vec::new()
+        } else {
+            collect(&mut early, |g| g.len() >= 5, Duration::from_secs(5))
+        };
         assert!(
             writer
                 .wait_for_acknowledgments(Duration::from_secs(5))
                 .unwrap(),
             "samples acknowledged"
         );
+        if early_takes_late {
+            // Acknowledged is received; give the reader's own thread a moment to store them.
+            std::thread::sleep(Duration::from_millis(200));
+            early_got = collect(&mut early, |_| true, Duration::ZERO);
+        }
         // Well inside rustdds's 6 s cache-cleaning period of the writer.
         assert!(
             t0.elapsed() < Duration::from_secs(5),
@@ -163,9 +189,9 @@ mod late_joiner_tests {
             .create_topic(topic_name, TYPE.into(), &wq, TopicKind::NoKey)
             .unwrap();
         let mut late: Reader = lp
-            .create_subscriber(&qos(History::KeepAll))
+            .create_subscriber(&reader_qos)
             .unwrap()
-            .create_datareader_no_key_cdr(&lt, Some(qos(History::KeepAll)))
+            .create_datareader_no_key_cdr(&lt, Some(reader_qos))
             .unwrap();
         let late_got = collect(&mut late, |_| false, Duration::from_millis(1500));
         (early_got, late_got)
@@ -173,12 +199,17 @@ mod late_joiner_tests {
 
     fn test_domain(offset: u16) -> u16 {
         // Away from the interop tests' random domains (1..=201) and from each other.
-        210 + (std::process::id() % 10) as u16 * 2 + offset
+        210 + (std::process::id() % 5) as u16 * 4 + offset
     }
 
     #[test]
     fn a_late_joiner_of_a_keep_last_1_writer_gets_only_the_latest_sample() {
-        let (early, late) = late_joiner_receives(test_domain(0), super::latched());
+        let (early, late) = late_joiner_receives(
+            test_domain(0),
+            super::latched(),
+            qos(History::KeepAll),
+            false,
+        );
         println!("depth 1: early reader got {early:?}, late joiner got {late:?}");
         assert_eq!(early, vec![1, 2, 3, 4, 5]);
         assert_eq!(
@@ -191,9 +222,32 @@ mod late_joiner_tests {
     #[test]
     fn a_late_joiner_of_a_keep_last_3_writer_gets_the_latest_three_in_order() {
         let depth_3 = super::latched().history(super::History::KeepLast { depth: 3 });
-        let (early, late) = late_joiner_receives(test_domain(1), depth_3);
+        let (early, late) =
+            late_joiner_receives(test_domain(1), depth_3, qos(History::KeepAll), false);
         println!("depth 3: early reader got {early:?}, late joiner got {late:?}");
         assert_eq!(early, vec![1, 2, 3, 4, 5]);
         assert_eq!(late, vec![3, 4, 5]);
+    }
+
+    /// The recorder's reader of a latched topic: a reader of depth 1 that takes only after five
+    /// phases reached it keeps the last one (what the bag would lose), the recorder's
+    /// [`super::recording_latched`] keeps all five, and a recorder joining late is still sent
+    /// only the writer's latest (the writer's depth decides that, not the reader's).
+    #[test]
+    fn the_recorder_keeps_every_latched_sample_it_receives_and_joins_late_as_depth_1() {
+        let depth_1 = rustdds::QosPolicies::from(super::latched());
+        let (early, late) = late_joiner_receives(test_domain(2), super::latched(), depth_1, true);
+        println!("depth-1 reader taking late got {early:?}, late joiner {late:?}");
+        assert_eq!(
+            early,
+            vec![5],
+            "a depth-1 reader keeps only the last sample"
+        );
+        assert_eq!(late, vec![5]);
+        let recorder = rustdds::QosPolicies::from(super::recording_latched());
+        let (early, late) = late_joiner_receives(test_domain(3), super::latched(), recorder, true);
+        println!("recorder's reader taking late got {early:?}, late recorder {late:?}");
+        assert_eq!(early, vec![1, 2, 3, 4, 5]);
+        assert_eq!(late, vec![5]);
     }
 }

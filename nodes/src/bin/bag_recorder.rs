@@ -78,7 +78,7 @@ where
     F: Fn(&T) -> Option<u64> + Send + 'static,
 {
     let q = if latched {
-        qos::latched()
+        qos::recording_latched()
     } else {
         qos::recording()
     };
