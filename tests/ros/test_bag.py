@@ -23,7 +23,10 @@ from geometry_msgs.msg import WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+# The phases as the recorder reads them (qos::recording_latched): transient local, so a late
+# match still gets the current phase, and a history of 100, so two phases that arrive between
+# two spins of this process are both kept (a depth-1 reader keeps the second only).
+LATCHED = QoSProfile(depth=100, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
 
 # The comparison subscriber keeps a backlog of up to 10 s of a 1 kHz stream: with a depth of 100
