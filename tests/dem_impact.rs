@@ -143,6 +143,52 @@ fn restitution_error_converges_with_step() {
     );
 }
 
+/// Gravity set during a run (`DemWorld::set_gravity`, the gripper's `weightless_process`): a
+/// free sphere falls z0 - g t^2 / 2 while it is on, exactly as velocity Verlet integrates a
+/// constant force, and keeps its velocity once it is off. A non-finite value is refused by
+/// name and changes nothing.
+#[test]
+fn a_free_sphere_falls_under_gravity_and_coasts_once_it_is_switched_off() {
+    let mut p = Particles::default();
+    p.push(Vec3::new(0.0, 0.0, 1.0), R, RHO, 0);
+    let dt = 1e-5;
+    let mut w = world(
+        p,
+        vec![],
+        material(E, NU, 0.5, 0.0, RHO),
+        DemSettings {
+            time_step: Some(dt),
+            ..DemSettings::default()
+        },
+    );
+    let g = w.settings().gravity.z;
+    let n = 10_000;
+    w.run(n).unwrap();
+    let t = n as f64 * dt;
+    let (z, vz) = (w.particles().position[0].z, w.particles().velocity[0].z);
+    let (z_want, vz_want) = (1.0 + 0.5 * g * t * t, g * t);
+    for bad in [f64::NAN, f64::INFINITY] {
+        let msg = w
+            .set_gravity(Vec3::new(0.0, bad, 0.0))
+            .unwrap_err()
+            .to_string();
+        println!("refused: {msg}");
+        assert!(msg.contains("gravity"), "{msg}");
+        assert_eq!(w.settings().gravity.z, g);
+    }
+    w.set_gravity(Vec3::zeros()).unwrap();
+    w.run(n).unwrap();
+    let (z2, vz2) = (w.particles().position[0].z, w.particles().velocity[0].z);
+    println!(
+        "after {t} s under g = {g}: z {z:.12} m (want {z_want:.12}), v {vz:.9} m/s (want \
+         {vz_want:.9}); {t} s more without gravity: v {vz2:.9} m/s, z {z2:.12} m (want {:.12})",
+        z + vz * t
+    );
+    assert!((z - z_want).abs() < 1e-9 && (vz - vz_want).abs() < 1e-9);
+    assert_eq!(vz2, vz);
+    assert!((z2 - (z + vz * t)).abs() < 1e-9);
+}
+
 /// Mass scaling (`DemWorld::scale_inertia`, the `coarse` level's saving in the quasi-static grip
 /// process): with the inertia x s the impact is that of a sphere s times heavier. For the Hertz
 /// law with the Tsuji damping the only time scale is `t_c ~ m*^(2/5)` (the damping scales with

@@ -409,6 +409,31 @@ fn fluidized_grains_lose_their_friction_until_the_vacuum_and_regain_it() {
     assert_eq!(rig.world.contact_table().len(), 3);
 }
 
+/// `weightless_process`: the fill settles under its weight as before (the same settled key,
+/// so the same file on disk, and the same settled fill), and the process world has no gravity.
+#[test]
+fn a_weightless_process_settles_as_before_and_runs_without_gravity() {
+    let plain = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let mut weightless = plain.clone();
+    weightless.weightless_process = true;
+    assert_eq!(
+        settled_file::key(&plain, 1),
+        settled_file::key(&weightless, 1)
+    );
+    let packing = plain.pack().unwrap();
+    let a = plain.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    let b = weightless.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    println!(
+        "process gravity: {:?} m/s^2 as built, {:?} weightless",
+        a.world.settings().gravity,
+        b.world.settings().gravity
+    );
+    assert!(a.world.settings().gravity.z < 0.0);
+    assert_eq!(b.world.settings().gravity.norm(), 0.0);
+    assert_eq!(a.world.particles().position, b.world.particles().position);
+    assert_eq!(a.world.particles().velocity, b.world.particles().velocity);
+}
+
 #[test]
 fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
     for (plain, cup) in [
@@ -476,7 +501,7 @@ fn the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach() {
 /// The light sweep scenes are their heavy cup sweeps with EPS's density (30 kg/m^3), nothing
 /// else: at EPS's friction 0.5 and at Table 1's 0.16.
 #[test]
-fn the_light_sweep_scenes_are_the_cup_sweeps_with_eps_density() {
+fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
     for (heavy, light, friction) in [
         (
             "gripper_sweep_cup_friction.yaml",
@@ -503,6 +528,13 @@ fn the_light_sweep_scenes_are_the_cup_sweeps_with_eps_density() {
         base.grain.density = 30.0;
         assert_eq!(base, light_spec, "{heavy} with 30 kg/m^3");
     }
+    // The weightless diagnostic is the heavy cup sweep with its weight off after the settling.
+    let mut base = scene("gripper_sweep_cup.yaml");
+    let weightless = scene("gripper_sweep_cup_weightless.yaml");
+    weightless.validate().expect("valid");
+    assert!(!base.weightless_process && weightless.weightless_process);
+    base.weightless_process = true;
+    assert_eq!(base, weightless, "gripper_sweep_cup.yaml without weight");
 }
 
 /// The coarse cup scene holds the object, so its cycle has a profile at the holding force:

@@ -819,6 +819,16 @@ impl DemWorld {
         Ok(())
     }
 
+    /// Sets the gravitational acceleration, m/s² (every component finite); the divergence
+    /// detector's energy reference is taken anew, since the potential energy changes with it.
+    /// Nothing changes on error.
+    pub fn set_gravity(&mut self, gravity: Vec3) -> Result<(), ConfigError> {
+        crate::error::check_finite3("gravity", gravity.into())?;
+        self.settings.gravity = gravity;
+        self.initial_energy = self.total_energy();
+        Ok(())
+    }
+
     /// The membranes (read only; set the pressure with [`DemWorld::set_pressure_difference`]).
     pub fn membranes(&self) -> &[Membrane] {
         &self.boundaries.membranes

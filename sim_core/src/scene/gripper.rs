@@ -129,6 +129,13 @@ pub struct GripperSpec {
     /// changed. Valid: [0, the grain's friction].
     #[serde(default)]
     pub fluidized_friction: Option<f64>,
+    /// Gravity off from the end of the settling on: the fill settles under its weight, then
+    /// the grip process runs with every grain and membrane vertex keeping its mass but not its
+    /// weight. A diagnostic, not a physical setting: it separates the weight of the grains
+    /// resting on the object (which pushes it the way the pull goes) from their stiffness and
+    /// inertia. Default false.
+    #[serde(default)]
+    pub weightless_process: bool,
     /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
     pub bulk_poisson_ratio: f64,
     /// Time step, s; `null`: `time_step_fraction` of the critical step.
@@ -644,6 +651,9 @@ impl GripperSpec {
         let settled_membrane_strain = world.membranes()[0].mean_strain();
         if let Some(slack) = self.membrane_slack {
             world.relax_membrane_springs(0, slack)?;
+        }
+        if self.weightless_process {
+            world.set_gravity(Vec3::zeros())?;
         }
         // The process is quasi-static: mass scaling from here on, with the step it allows.
         if self.process_mass_scale != 1.0 {

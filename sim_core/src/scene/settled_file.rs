@@ -30,9 +30,10 @@ const MAGIC: &str = "jamgrip settled gripper v1";
 
 /// Scene fields that act only after the settling ([`GripperSpec::rig_from_settled`] and the
 /// process), left out of the key.
-const AFTER_SETTLING: [&str; 7] = [
+const AFTER_SETTLING: [&str; 8] = [
     "process",
     "membrane_slack",
+    "weightless_process",
     "process_mass_scale",
     "fluidized_friction",
     "control_period",
