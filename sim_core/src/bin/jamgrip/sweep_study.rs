@@ -447,13 +447,14 @@ fn sweep_modulus(k: usize, points: usize) -> f64 {
 }
 
 /// `jamgrip holding-force-sweep`: holding force against the granulate modulus (Fig. 10) at
-/// `points` moduli over the packings of `seeds` consecutive seeds from the scene's own,
-/// `runner.jobs` cycles at a time. The stiffest modulus runs first: the step scales as
-/// 1/sqrt(E), so it is the longest cycle, and starting the longest first keeps the jobs busy to
-/// the end. `data.csv` (one row per cycle) and `plot.png` are rewritten as each cycle finishes,
-/// so a stopped sweep keeps its finished cycles, and `resume` runs only the (modulus, seed)
-/// pairs `data.csv` does not have yet (the cycles are deterministic for a thread count, so a
-/// resumed sweep equals an unbroken one). `means.csv` holds the per-modulus means.
+/// `plan.points` moduli over the packings of `plan.seeds` consecutive seeds from the scene's
+/// own, `runner.jobs` cycles at a time, only those inside `plan.youngs_range`. The stiffest
+/// modulus runs first: the step scales as 1/sqrt(E), so it is the longest cycle, and starting
+/// the longest first keeps the jobs busy to the end. `data.csv` (one row per cycle) and
+/// `plot.png` are rewritten as each cycle finishes, so a stopped sweep keeps its finished
+/// cycles, and `plan.resume` runs only the (modulus, seed) pairs `data.csv` does not have yet
+/// (the cycles are deterministic for a thread count, so a resumed sweep equals an unbroken
+/// one). `means.csv` holds the per-modulus means.
 pub fn holding_force_sweep(
     scene: &Path,
     fidelity: Fidelity,
