@@ -28,12 +28,18 @@ use crate::scene::{GripperError, GripperSpec, Packing, SettledFill};
 
 const MAGIC: &str = "jamgrip settled gripper v1";
 
+/// Fields that act only after the settling and were added to the scene after settled files
+/// were first written: removed before [`AFTER_SETTLING`]'s, keeping the order of the others, so
+/// the key is the one a scene without the field had.
+const ADDED_AFTER_SETTLING: [&str; 1] = ["weightless_process"];
+
 /// Scene fields that act only after the settling ([`GripperSpec::rig_from_settled`] and the
-/// process), left out of the key.
-const AFTER_SETTLING: [&str; 8] = [
+/// process), left out of the key. They are removed as `Mapping::remove` does, which moves the
+/// last field into the removed one's place, so this list and its order are part of every key
+/// written: a field added to it would reorder the keys of the settled files on disk.
+const AFTER_SETTLING: [&str; 7] = [
     "process",
     "membrane_slack",
-    "weightless_process",
     "process_mass_scale",
     "fluidized_friction",
     "control_period",
@@ -104,10 +110,14 @@ struct FileBody {
 }
 
 /// What the settled fill of `spec` (a spec at its fidelity) on `threads` threads depends on:
-/// the scene as YAML without [`AFTER_SETTLING`]'s fields, and the thread count.
+/// the scene as YAML without [`ADDED_AFTER_SETTLING`]'s and [`AFTER_SETTLING`]'s fields, and
+/// the thread count.
 pub fn key(spec: &GripperSpec, threads: usize) -> String {
     let mut value = serde_yaml_ng::to_value(spec).expect("a scene is plain data");
     if let serde_yaml_ng::Value::Mapping(m) = &mut value {
+        for field in ADDED_AFTER_SETTLING {
+            m.shift_remove(field);
+        }
         for field in AFTER_SETTLING {
             m.remove(field);
         }
