@@ -499,7 +499,8 @@ fn the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach() {
 }
 
 /// The light sweep scenes are their heavy cup sweeps with EPS's density (30 kg/m^3), nothing
-/// else: at EPS's friction 0.5 and at Table 1's 0.16.
+/// else: at EPS's friction 0.5 and at Table 1's 0.16; the weightless sweep scene is the heavy
+/// one at 0.16 with `weightless_process`, nothing else.
 #[test]
 fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
     for (heavy, light, friction) in [
