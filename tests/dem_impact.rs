@@ -253,3 +253,54 @@ fn mass_scaling_is_a_heavier_sphere_of_the_same_weight() {
     }
     assert_eq!(w.particles().mass[0], mass);
 }
+
+/// A density change (`DemWorld::scale_sphere_density`, the gripper's `process_grain_density`):
+/// afterwards the sphere is one of the new density in every respect. Its elastic impact on a
+/// wall lasts and dents as Hertz's solution for the new mass says (within 0.5 %, at t_c/400 of
+/// the new contact), the restitution is the material's, gravity is left alone (the gripper test
+/// checks that with gravity on), and the Rayleigh step goes as sqrt(s). Bad factors are refused
+/// by name and change nothing.
+#[test]
+fn a_density_change_makes_a_sphere_of_the_new_density() {
+    let s = 30.0 / RHO; // EPS's density against glass's, as the gripper's light-fill test uses
+    let v = 1.0;
+    let m = material(E, NU, 1.0, 0.0, RHO);
+    let (mut w, _, _) = on_wall(v, 1.0, 400.0);
+    let limits = w.limits();
+    let (mass, g) = (w.particles().mass[0], w.settings().gravity);
+    w.scale_sphere_density(s).unwrap();
+    let m_new = sphere_mass() * s;
+    let t_c = hertz_contact_time(m_new, R, effective_youngs(&m), v);
+    let d_max = hertz_max_overlap(m_new, R, effective_youngs(&m), v);
+    w.set_time_step(t_c / 400.0, false).unwrap();
+    let rayleigh = w.limits().rayleigh / limits.rayleigh;
+    println!(
+        "density x {s:.6}: mass {mass:.6e} -> {:.6e} kg, gravity {:?} -> {:?}, Rayleigh step x \
+         {rayleigh:.6} (want {:.6})",
+        w.particles().mass[0],
+        g,
+        w.settings().gravity,
+        s.sqrt()
+    );
+    assert!((w.particles().mass[0] - m_new).abs() <= 1e-12 * m_new);
+    assert_eq!(w.settings().gravity, g);
+    assert!((rayleigh - s.sqrt()).abs() < 1e-9);
+    check_elastic("sphere-wall after the density change", (w, t_c, d_max));
+    // Damped: the restitution stays the material's.
+    let (mut damped, _, _) = on_wall(v, 0.5, 400.0);
+    damped.scale_sphere_density(s).unwrap();
+    damped.set_time_step(t_c / 400.0, false).unwrap();
+    let imp = run_impact(&mut damped, 100_000);
+    let e = imp.v_after.z / v;
+    println!("restitution after the density change: {e:.5} (input 0.5, tolerance 1 %)");
+    assert!((e - 0.5).abs() < 0.005);
+    let before = damped.particles().mass[0];
+    for bad in [0.0, -1.0, f64::NAN, 1e7] {
+        let msg = damped.scale_sphere_density(bad).unwrap_err().to_string();
+        assert!(
+            msg.contains("sphere_density_scale") && msg.contains("[1e-6, 1e6]"),
+            "{msg}"
+        );
+    }
+    assert_eq!(damped.particles().mass[0], before);
+}

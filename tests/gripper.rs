@@ -434,6 +434,63 @@ fn a_weightless_process_settles_as_before_and_runs_without_gravity() {
     assert_eq!(a.world.particles().velocity, b.world.particles().velocity);
 }
 
+/// `process_grain_density`: the fill settles with the scene's grains (the same settled key, so
+/// the same file on disk, and the same settled fill), then every grain has the new density's
+/// mass and inertia; the membrane and gravity are unchanged, and the step is the new critical
+/// step's fraction. A density out of range is refused by name and range.
+#[test]
+fn a_process_grain_density_settles_as_before_and_runs_with_the_new_grains() {
+    let plain = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let mut heavy = plain.clone();
+    let factor = 80.0;
+    heavy.process_grain_density = Some(factor * plain.grain.density);
+    heavy.validate().expect("valid");
+    assert_eq!(settled_file::key(&plain, 1), settled_file::key(&heavy, 1));
+    let packing = plain.pack().unwrap();
+    let a = plain.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    let b = heavy.rig(&packing, 1, &mut |_, _| {}).unwrap();
+    let (pa, pb) = (a.world.particles(), b.world.particles());
+    let ratio = pb.mass[0] / pa.mass[0];
+    let limits = (a.world.limits(), b.world.limits());
+    println!(
+        "grain mass x {ratio:.9} (want {factor}); steps {:.6e} -> {:.6e} s, limits {:?} -> {:?}; \
+         gravity {:?} -> {:?}",
+        a.world.time_step(),
+        b.world.time_step(),
+        limits.0,
+        limits.1,
+        a.world.settings().gravity,
+        b.world.settings().gravity
+    );
+    assert_eq!(pa.position, pb.position);
+    assert_eq!(pa.velocity, pb.velocity);
+    assert!(pa
+        .mass
+        .iter()
+        .zip(&pb.mass)
+        .all(|(ma, mb)| (mb / ma - factor).abs() < 1e-12 * factor));
+    assert_eq!(
+        a.world.membranes()[0].min_vertex_mass(),
+        b.world.membranes()[0].min_vertex_mass()
+    );
+    assert_eq!(a.world.settings().gravity, b.world.settings().gravity);
+    assert!((limits.1.rayleigh / limits.0.rayleigh - factor.sqrt()).abs() < 1e-9);
+    let fraction = |w: &sim_core::dem::DemWorld| w.time_step() / w.limits().critical();
+    assert!((fraction(&a.world) - fraction(&b.world)).abs() < 1e-12);
+    assert!(b.world.time_step() > a.world.time_step());
+    for bad in [0.0, -1.0, f64::NAN, 2e6 * plain.grain.density] {
+        let mut s = plain.clone();
+        s.process_grain_density = Some(bad);
+        let msg = s.validate().unwrap_err().to_string();
+        println!("refused: {msg}");
+        assert!(
+            msg.contains("gripper.process_grain_density")
+                && msg.contains("x gripper.grain.density"),
+            "{msg}"
+        );
+    }
+}
+
 #[test]
 fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
     for (plain, cup) in [
@@ -500,7 +557,8 @@ fn the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach() {
 
 /// The light sweep scenes are their heavy cup sweeps with EPS's density (30 kg/m^3), nothing
 /// else: at EPS's friction 0.5 and at Table 1's 0.16; the weightless sweep scene is the heavy
-/// one at 0.16 with `weightless_process`, nothing else.
+/// one at 0.16 with `weightless_process`, nothing else; the crossed scenes are the weightless
+/// heavy and light sweeps gripping with the other fill's grains (`process_grain_density`).
 #[test]
 fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
     for (heavy, light, friction) in [
@@ -536,6 +594,35 @@ fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
     assert!(!base.weightless_process && weightless.weightless_process);
     base.weightless_process = true;
     assert_eq!(base, weightless, "gripper_sweep_cup.yaml without weight");
+    // The crossed test: each weightless fill grips with the other fill's grains, and the two
+    // settle as the heavy and the light sweep do (their settled keys are those sweeps').
+    for (settled_as, crossed, process_density) in [
+        (
+            "gripper_sweep_cup_weightless.yaml",
+            "gripper_sweep_cup_weightless_light_grains.yaml",
+            30.0,
+        ),
+        (
+            "gripper_sweep_cup_light.yaml",
+            "gripper_sweep_cup_light_weightless_heavy_grains.yaml",
+            2500.0,
+        ),
+    ] {
+        let mut base = scene(settled_as);
+        let crossed_spec = scene(crossed);
+        crossed_spec.validate().expect("valid");
+        assert_eq!(
+            settled_file::key(&base, 1),
+            settled_file::key(&crossed_spec, 1),
+            "{crossed} settles as {settled_as}"
+        );
+        base.weightless_process = true;
+        base.process_grain_density = Some(process_density);
+        assert_eq!(
+            base, crossed_spec,
+            "{settled_as} gripping at {process_density} kg/m^3"
+        );
+    }
 }
 
 /// The coarse cup scene holds the object, so its cycle has a profile at the holding force:

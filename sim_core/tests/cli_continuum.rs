@@ -138,3 +138,33 @@ fn the_gap_study_refuses_a_bad_gap_before_writing() {
         assert!(!out.exists(), "{extra:?}: {} was created", out.display());
     }
 }
+
+/// Piped into a reader that stops early (`jamgrip ... | head -1`), jamgrip ends by SIGPIPE as
+/// Unix tools do: no panic message, no abort. (Before, the first `println!` after the reader
+/// closed the pipe panicked, and the release build aborted.)
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_it_quietly() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    // The pipe's reader is closed before jamgrip starts, so its first line meets a closed pipe
+    // (a reader closed after the spawn can lose the race on a busy machine, and find every
+    // line already in the pipe's buffer).
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_jamgrip"))
+        .args(["grip", "--fidelity", "analytic"])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .stdout(writer)
+        .stderr(Stdio::piped())
+        .output()
+        .expect("run jamgrip");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!(
+        "status {:?} (signal {:?}), stderr: {stderr:?}",
+        out.status,
+        out.status.signal()
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE));
+}

@@ -60,6 +60,15 @@ impl Particles {
         self.id.push(self.id.len() as u32);
     }
 
+    /// Multiplies every sphere's mass and moment of inertia by `factor` (the caller checks it).
+    pub(crate) fn scale_mass(&mut self, factor: f64) {
+        for i in 0..self.len() {
+            self.mass[i] *= factor;
+            self.inv_mass[i] /= factor;
+            self.inv_inertia[i] /= factor;
+        }
+    }
+
     /// Renumbers the spheres: afterwards sphere `k` is the one that was `order[k]`.
     pub(crate) fn permute(&mut self, order: &[u32]) {
         fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {

@@ -797,16 +797,40 @@ impl DemWorld {
     /// anew. `factor` must be finite and in [1e-6, 1e6]; nothing changes on error.
     pub fn scale_inertia(&mut self, factor: f64) -> Result<(), ConfigError> {
         check_range("mass_scale", factor, 1e-6, false, 1e6, false, "[1e-6, 1e6]")?;
-        let p = &mut self.particles;
-        for i in 0..p.len() {
-            p.mass[i] *= factor;
-            p.inv_mass[i] /= factor;
-            p.inv_inertia[i] /= factor;
-        }
+        self.particles.scale_mass(factor);
         for m in &mut self.boundaries.membranes {
             m.scale_mass(factor);
         }
         self.settings.gravity /= factor;
+        self.refresh_limits_and_energy();
+        Ok(())
+    }
+
+    /// The spheres' density times `factor`, the membrane and gravity as they are: every
+    /// sphere's mass and moment of inertia are multiplied by `factor`, so its weight is too
+    /// (unlike [`DemWorld::scale_inertia`], this changes the physics, not only its pace). The
+    /// critical-step limits are recomputed (the Rayleigh step goes as `factor^(1/2)`, the Hertz
+    /// contact time as the reduced mass's `^(2/5)`); the step itself is the caller's to change
+    /// with [`DemWorld::set_time_step`]. Contact damping follows the reduced masses, so the
+    /// restitution coefficients hold. The divergence detector's energy reference is taken anew.
+    /// `factor` must be finite and in [1e-6, 1e6]; nothing changes on error.
+    pub fn scale_sphere_density(&mut self, factor: f64) -> Result<(), ConfigError> {
+        check_range(
+            "sphere_density_scale",
+            factor,
+            1e-6,
+            false,
+            1e6,
+            false,
+            "[1e-6, 1e6]",
+        )?;
+        self.particles.scale_mass(factor);
+        self.refresh_limits_and_energy();
+        Ok(())
+    }
+
+    /// The critical-step limits and the energy reference after the masses or gravity changed.
+    fn refresh_limits_and_energy(&mut self) {
         self.limits = limits_for(
             &self.particles,
             &self.walls,
@@ -816,7 +840,6 @@ impl DemWorld {
             self.settings.impact_velocity,
         );
         self.initial_energy = self.total_energy();
-        Ok(())
     }
 
     /// Sets the gravitational acceleration, m/s² (every component finite); the divergence

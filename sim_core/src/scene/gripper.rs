@@ -136,6 +136,14 @@ pub struct GripperSpec {
     /// inertia. Default false.
     #[serde(default)]
     pub weightless_process: bool,
+    /// Grain density in the grip process, kg/m³: the fill settles with `grain.density`, then
+    /// from the end of the settling on every grain's mass and moment of inertia are those of
+    /// this density (its weight too; gravity and the membrane are unchanged), and the step
+    /// follows the new critical step. A diagnostic, not a physical setting: with the same
+    /// settled fill it separates the grains' inertia from the state they settled into. `null`:
+    /// `grain.density` throughout. Valid: [1e-6, 1e6] × `grain.density`.
+    #[serde(default)]
+    pub process_grain_density: Option<f64>,
     /// Poisson's ratio of the jammed granulate as a bulk, for the continuum comparison.
     pub bulk_poisson_ratio: f64,
     /// Time step, s; `null`: `time_step_fraction` of the critical step.
@@ -282,6 +290,15 @@ impl GripperSpec {
             check_positive("gripper.time_step", dt)?;
         }
         super::check_step_fraction("gripper", self.time_step, self.time_step_fraction)?;
+        if let Some(rho) = self.process_grain_density {
+            let (lo, hi) = (self.grain.density / 1e6, 1e6 * self.grain.density);
+            crate::error::check_derived(
+                rho >= lo && rho <= hi,
+                "gripper.process_grain_density",
+                rho,
+                || format!("[1e-6, 1e6] x gripper.grain.density = [{lo:e}, {hi:e}] kg/m^3"),
+            )?;
+        }
         check_range(
             "gripper.process_mass_scale",
             self.process_mass_scale,
@@ -655,9 +672,14 @@ impl GripperSpec {
         if self.weightless_process {
             world.set_gravity(Vec3::zeros())?;
         }
+        if let Some(rho) = self.process_grain_density {
+            world.scale_sphere_density(rho / grain.density)?;
+        }
         // The process is quasi-static: mass scaling from here on, with the step it allows.
         if self.process_mass_scale != 1.0 {
             world.scale_inertia(self.process_mass_scale)?;
+        }
+        if self.process_mass_scale != 1.0 || self.process_grain_density.is_some() {
             match self.time_step {
                 Some(dt) => world.set_time_step(dt, false)?,
                 None => self.apply_step_fraction(&mut world)?,

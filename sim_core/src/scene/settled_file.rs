@@ -31,7 +31,7 @@ const MAGIC: &str = "jamgrip settled gripper v1";
 /// Fields that act only after the settling and were added to the scene after settled files
 /// were first written: removed before [`AFTER_SETTLING`]'s, keeping the order of the others, so
 /// the key is the one a scene without the field had.
-const ADDED_AFTER_SETTLING: [&str; 1] = ["weightless_process"];
+const ADDED_AFTER_SETTLING: [&str; 2] = ["weightless_process", "process_grain_density"];
 
 /// Scene fields that act only after the settling ([`GripperSpec::rig_from_settled`] and the
 /// process), left out of the key. They are removed as `Mapping::remove` does, which moves the

@@ -390,7 +390,19 @@ mod stability_map;
 mod studies;
 mod sweep_study;
 
+/// Restores the default action of SIGPIPE, which the Rust runtime ignores: then `jamgrip ... |
+/// head` ends when `head` closes the pipe, as Unix tools do, instead of a failed `println!`
+/// panicking (and, with the release profile's `panic = "abort"`, aborting with a core dump).
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: called first in `main`, before any thread exists; SIG_DFL is a valid action.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Bench {
