@@ -201,6 +201,13 @@ fn finished_cycles(csv: &Path, moduli: &[f64], seeds: &[u64]) -> Result<Vec<Swee
     Ok(kept)
 }
 
+/// The fit as text, `F = a / E + b` with the intercept's sign as the operator (`- 0.042`, not
+/// `+ -0.042`), a with `digits_a` and b with `digits_b` decimals.
+fn fit_formula(a: f64, b: f64, digits_a: usize, digits_b: usize) -> String {
+    let op = if b < 0.0 { '-' } else { '+' };
+    format!("F = {a:.digits_a$e} / E {op} {:.digits_b$}", b.abs())
+}
+
 /// The hyperbolic fit F = a / E + b over the valid cycles (None for fewer than two).
 fn sweep_fit(points: &[SweepPoint]) -> Option<(f64, f64)> {
     let valid: Vec<(f64, f64)> = points
@@ -591,7 +598,7 @@ pub fn holding_force_sweep(
     write(&rows)?;
     let chart: Vec<SweepPoint> = rows.iter().map(|r| r.point).collect();
     if let Some((a, b)) = sweep_fit(&chart) {
-        println!("fit: F = {a:.6e} / E + {b:.6}");
+        println!("fit: {}", fit_formula(a, b, 6, 6));
     }
     let means = modulus_means(&chart);
     if seeds > 1 {
@@ -709,7 +716,8 @@ fn draw_sweep(
                 RGBColor(120, 120, 120).stroke_width(2),
             ))?
             .label(format!(
-                "fit F = {a:.3e} / E + {b:.3} (valid runs, {lo:.0e}-{hi:.0e} Pa)"
+                "fit {} (valid runs, {lo:.0e}-{hi:.0e} Pa)",
+                fit_formula(a, b, 3, 3)
             ))
             .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], RGBColor(120, 120, 120)));
     }
@@ -764,6 +772,18 @@ fn draw_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_fit_prints_a_negative_intercept_as_a_minus() {
+        let cases = [
+            (1.43e7, 0.33, "F = 1.430000e7 / E + 0.330000"),
+            (-5.2e6, -0.042, "F = -5.200000e6 / E - 0.042000"),
+            (1.0e7, 0.0, "F = 1.000000e7 / E + 0.000000"),
+        ];
+        for (a, b, want) in cases {
+            assert_eq!(fit_formula(a, b, 6, 6), want);
+        }
+    }
 
     #[test]
     fn the_sweep_runs_the_stiffest_modulus_first_and_charts_at_the_dem_scale() {
