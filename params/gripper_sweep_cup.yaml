@@ -4,8 +4,11 @@
 # the settled bag stretched around its fill (membrane_slack 0.9), no fluidizing overpressure,
 # 40 mm of stage travel after contact. The shipped sweep scene (params/gripper_sweep.yaml) loses
 # the contact under the vacuum at every E (README); the cup variants of the EPS and glass scenes
-# keep it through the evacuation. Measured over E = 1e6-1e10 Pa at full fidelity (README): 0-0.17 N,
-# no trend in E; every run with E <= 3.2e7 Pa is flagged by the overlap detector and holds 0.
+# keep it through the evacuation. Measured at full fidelity (README, "Grain friction"): seed 1 over
+# 1e6-1e10 Pa holds 0-1.09 N (results/holding-force-sweep-cup-membrane), two packings over
+# 1e7-1e9 Pa 0-1.48 N (results/holding-force-sweep-cup-seeds): no trend in E (log-log slope of the
+# means over [1e7, 1e8] +0.29; the paper: about -1); every run with E <= 3.2e7 Pa is flagged by
+# the overlap detector. With EPS's density (params/gripper_sweep_cup_light.yaml) the slope is -1.11.
 # Otherwise exactly params/gripper_sweep.yaml, whose comments give the reasons for the values.
 gripper_sim:
   ros__parameters:

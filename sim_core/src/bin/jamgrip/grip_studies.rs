@@ -794,7 +794,7 @@ pub fn redraw_force_signal(soft: &Path, rigid: &Path, fidelity: Fidelity, out: &
     super::studies::register_font()?;
     let inputs = study_inputs(fidelity, soft, rigid)?;
     if let Ok(before) = std::fs::read_to_string(out.join("inputs.txt")) {
-        if inputs_key(&before) != inputs_key(&inputs) {
+        if !same_inputs(&before, &inputs) {
             return Err(format!(
                 "--plot-only: {} was made from other inputs:\n{before}these are:\n{inputs}",
                 out.join("data.csv").display()
@@ -950,20 +950,25 @@ pub(super) fn inputs_of(
     params: &[(&str, String)],
     files: &[(&str, &Path)],
 ) -> Result<String, String> {
-    let digest = |path: &Path| -> Result<String, String> {
-        let bytes =
-            std::fs::read(path).map_err(|e| format!("{}: cannot read it: {e}", path.display()))?;
+    let fnv1a64 = |bytes: &[u8]| {
         let hash = bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
             (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
         });
-        Ok(format!("{hash:016x}"))
+        format!("{hash:016x}")
     };
     let mut text = format!("fidelity: {}\n", fidelity.name());
     for (key, value) in params {
         writeln!(text, "{key}: {value}").map_err(|e| e.to_string())?;
     }
     for (name, path) in files {
-        writeln!(text, "{name}_fnv1a64: {}", digest(path)?).map_err(|e| e.to_string())?;
+        let bytes =
+            std::fs::read(path).map_err(|e| format!("{}: cannot read it: {e}", path.display()))?;
+        let value: serde_yaml_ng::Value = serde_yaml_ng::from_slice(&bytes)
+            .map_err(|e| format!("{}: not YAML: {e}", path.display()))?;
+        let content = serde_yaml_ng::to_string(&value).map_err(|e| e.to_string())?;
+        writeln!(text, "{name}_fnv1a64: {}", fnv1a64(&bytes)).map_err(|e| e.to_string())?;
+        writeln!(text, "{name}_yaml_fnv1a64: {}", fnv1a64(content.as_bytes()))
+            .map_err(|e| e.to_string())?;
     }
     for (name, path) in files {
         writeln!(text, "{name}_file: {}", path.display()).map_err(|e| e.to_string())?;
@@ -971,13 +976,29 @@ pub(super) fn inputs_of(
     Ok(text)
 }
 
-/// The lines of a `study_inputs` text that must agree for `--resume` (not the paths: the same
-/// scene may be named from another directory).
-fn inputs_key(inputs: &str) -> Vec<&str> {
-    inputs
+/// Whether two [`inputs_of`] texts name the same inputs, for `--resume` and `--plot-only`: the
+/// fidelity, the parameters and each file's content digest (`<name>_yaml_fnv1a64`, of the YAML
+/// as parsed: comments and layout do not count) agree. The paths may differ (the same scene may
+/// be named from another directory). A text written before the content digest existed has
+/// only the digest of the bytes (`<name>_fnv1a64`), and then the bytes must agree.
+fn same_inputs(before: &str, now: &str) -> bool {
+    let by_content = before
         .lines()
-        .filter(|l| !l.split(':').next().unwrap_or("").ends_with("_file"))
-        .collect()
+        .any(|l| l.split(':').next().unwrap_or("").ends_with("_yaml_fnv1a64"));
+    let key = |text: &str| -> Vec<String> {
+        text.lines()
+            .filter(|l| {
+                let name = l.split(':').next().unwrap_or("");
+                let bytes_digest = name.ends_with("_fnv1a64") && !name.ends_with("_yaml_fnv1a64");
+                let content_digest = name.ends_with("_yaml_fnv1a64");
+                !name.ends_with("_file")
+                    && !(by_content && bytes_digest)
+                    && !(!by_content && content_digest)
+            })
+            .map(str::to_string)
+            .collect()
+    };
+    key(before) == key(now)
 }
 
 /// Before `--resume` keeps rows of `csv_path`: refuses if `inputs_path` (the `inputs.txt` of
@@ -988,9 +1009,10 @@ pub(super) fn check_resume_inputs(
     inputs: &str,
 ) -> Result<(), String> {
     match std::fs::read_to_string(inputs_path) {
-        Ok(before) if inputs_key(&before) != inputs_key(inputs) => Err(format!(
+        Ok(before) if !same_inputs(&before, inputs) => Err(format!(
             "--resume: {} was made from other inputs:\n{before}this run has:\n{inputs}\
-             (a scene file edited since, even in a comment, counts; run without --resume)",
+             (a scene edited since counts, and for an inputs.txt without *_yaml_fnv1a64 lines \
+             even a comment does; run without --resume)",
             csv_path.display()
         )),
         Ok(_) => Ok(()),
@@ -1494,7 +1516,7 @@ mod tests {
         println!("{e}");
         assert!(e.contains("--resume") && e.contains("other columns"), "{e}");
 
-        // The inputs: the digest follows the bytes, not the path.
+        // The inputs: the digests follow the content, not the path.
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         let (soft, rigid) = (
             root.join("params/gripper_eps_cup.yaml"),
@@ -1506,22 +1528,40 @@ mod tests {
         let b = study_inputs(Fidelity::Full, &copy, &rigid).unwrap();
         println!("{a}{b}");
         assert_ne!(a, b);
-        assert_eq!(inputs_key(&a), inputs_key(&b), "same bytes, another path");
-        let mut edited = std::fs::read_to_string(&copy).unwrap();
-        edited.push_str("# a comment\n");
-        std::fs::write(&copy, edited).unwrap();
-        let c = study_inputs(Fidelity::Full, &copy, &rigid).unwrap();
+        assert!(same_inputs(&a, &b), "same bytes, another path");
+        // A comment and a re-indented line change the bytes, not the scene.
+        let text = std::fs::read_to_string(&copy).unwrap();
+        let edited = format!(
+            "# a comment\n{}",
+            text.replacen("seed: 1\n", "seed:   1\n", 1)
+        );
         assert_ne!(
-            inputs_key(&a),
-            inputs_key(&c),
-            "an edited scene is another input"
+            edited,
+            format!("# a comment\n{text}"),
+            "the seed line was re-spaced"
+        );
+        std::fs::write(&copy, &edited).unwrap();
+        let c = study_inputs(Fidelity::Full, &copy, &rigid).unwrap();
+        println!("{c}");
+        assert!(same_inputs(&a, &c), "a comment is not another input");
+        // An inputs.txt from before the content digest: the bytes decide.
+        let old_format = |t: &str| -> String {
+            t.lines()
+                .filter(|l| !l.contains("_yaml_fnv1a64"))
+                .map(|l| format!("{l}\n"))
+                .collect()
+        };
+        assert!(same_inputs(&old_format(&a), &b), "old format, same bytes");
+        assert!(!same_inputs(&old_format(&a), &c), "old format, a comment");
+        // A value is another input.
+        std::fs::write(&copy, text.replacen("seed: 1\n", "seed: 2\n", 1)).unwrap();
+        let changed = study_inputs(Fidelity::Full, &copy, &rigid).unwrap();
+        assert!(
+            !same_inputs(&a, &changed),
+            "an edited value is another input"
         );
         let d = study_inputs(Fidelity::Coarse, &soft, &rigid).unwrap();
-        assert_ne!(
-            inputs_key(&a),
-            inputs_key(&d),
-            "another fidelity is another input"
-        );
+        assert!(!same_inputs(&a, &d), "another fidelity is another input");
 
         // A complete table resumes without running a cycle; other inputs are refused and change
         // nothing.
@@ -1537,14 +1577,17 @@ mod tests {
         let runner = Runner::new(1, 1, None).unwrap();
         repeatability(&soft, &rigid, Fidelity::Full, 2, true, &runner, &dir).unwrap();
         assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
-        std::fs::write(dir.join("inputs.txt"), &c).unwrap();
+        std::fs::write(dir.join("inputs.txt"), &changed).unwrap();
         let e = repeatability(&soft, &rigid, Fidelity::Full, 2, true, &runner, &dir)
             .unwrap_err()
             .to_string();
         println!("{e}");
         assert!(e.contains("other inputs"), "{e}");
         assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
-        assert_eq!(std::fs::read_to_string(dir.join("inputs.txt")).unwrap(), c);
+        assert_eq!(
+            std::fs::read_to_string(dir.join("inputs.txt")).unwrap(),
+            changed
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

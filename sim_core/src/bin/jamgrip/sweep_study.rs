@@ -976,7 +976,8 @@ mod tests {
         assert!(e.contains("other columns"), "{e}");
 
         // A complete table resumes without running a cycle (and without packing): the file is
-        // rewritten with its fit and means; a scene edited since is refused and changes nothing.
+        // rewritten with its fit and means; a scene whose values were edited since is refused and
+        // changes nothing.
         let scene = dir.join("sweep.yaml");
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         std::fs::copy(root.join("params/gripper_sweep_cup_friction.yaml"), &scene).unwrap();
@@ -996,12 +997,16 @@ mod tests {
         assert_eq!(means.lines().count(), 10, "{means}");
         let inputs = std::fs::read_to_string(dir.join("inputs.txt")).unwrap();
         println!("{inputs}");
-        assert!(inputs.contains("points: 9") && inputs.contains("scene_fnv1a64: "));
-        std::fs::write(
-            &scene,
-            format!("{}\n# edited\n", std::fs::read_to_string(&scene).unwrap()),
-        )
-        .unwrap();
+        assert!(inputs.contains("points: 9") && inputs.contains("scene_yaml_fnv1a64: "));
+        // A comment is not another input: the table resumes as it is.
+        let text = std::fs::read_to_string(&scene).unwrap();
+        std::fs::write(&scene, format!("{text}\n# edited\n")).unwrap();
+        holding_force_sweep(&scene, Fidelity::Full, whole_sweep(1, true), &runner, &dir).unwrap();
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), table);
+        // A value is.
+        let edited = text.replacen("bulk_poisson_ratio: 0.3 ", "bulk_poisson_ratio: 0.31 ", 1);
+        assert_ne!(edited, text);
+        std::fs::write(&scene, edited).unwrap();
         let e = holding_force_sweep(&scene, Fidelity::Full, whole_sweep(1, true), &runner, &dir)
             .unwrap_err()
             .to_string();
