@@ -985,16 +985,20 @@ fn same_inputs(before: &str, now: &str) -> bool {
     let by_content = before
         .lines()
         .any(|l| l.split(':').next().unwrap_or("").ends_with("_yaml_fnv1a64"));
+    // The digest that does not decide is left out, and so are the paths.
+    let skipped = |name: &str| {
+        let content_digest = name.ends_with("_yaml_fnv1a64");
+        let bytes_digest = name.ends_with("_fnv1a64") && !content_digest;
+        name.ends_with("_file")
+            || if by_content {
+                bytes_digest
+            } else {
+                content_digest
+            }
+    };
     let key = |text: &str| -> Vec<String> {
         text.lines()
-            .filter(|l| {
-                let name = l.split(':').next().unwrap_or("");
-                let bytes_digest = name.ends_with("_fnv1a64") && !name.ends_with("_yaml_fnv1a64");
-                let content_digest = name.ends_with("_yaml_fnv1a64");
-                !name.ends_with("_file")
-                    && !(by_content && bytes_digest)
-                    && !(!by_content && content_digest)
-            })
+            .filter(|l| !skipped(l.split(':').next().unwrap_or("")))
             .map(str::to_string)
             .collect()
     };
