@@ -257,9 +257,9 @@ fn mass_scaling_is_a_heavier_sphere_of_the_same_weight() {
 /// A density change (`DemWorld::scale_sphere_density`, the gripper's `process_grain_density`):
 /// afterwards the sphere is one of the new density in every respect. Its elastic impact on a
 /// wall lasts and dents as Hertz's solution for the new mass says (within 0.5 %, at t_c/400 of
-/// the new contact), the restitution is the material's, gravity is left alone (the gripper test
-/// checks that with gravity on), and the Rayleigh step goes as sqrt(s). Bad factors are refused
-/// by name and change nothing.
+/// the new contact), the restitution is the material's, its weight follows its mass (gravity is
+/// left alone), and the Rayleigh step goes as sqrt(s). Bad factors are refused by name and
+/// change nothing.
 #[test]
 fn a_density_change_makes_a_sphere_of_the_new_density() {
     let s = 30.0 / RHO; // EPS's density against glass's, as the gripper's light-fill test uses
@@ -267,23 +267,38 @@ fn a_density_change_makes_a_sphere_of_the_new_density() {
     let m = material(E, NU, 1.0, 0.0, RHO);
     let (mut w, _, _) = on_wall(v, 1.0, 400.0);
     let limits = w.limits();
-    let (mass, g) = (w.particles().mass[0], w.settings().gravity);
+    let mass = w.particles().mass[0];
     w.scale_sphere_density(s).unwrap();
     let m_new = sphere_mass() * s;
     let t_c = hertz_contact_time(m_new, R, effective_youngs(&m), v);
     let d_max = hertz_max_overlap(m_new, R, effective_youngs(&m), v);
     w.set_time_step(t_c / 400.0, false).unwrap();
     let rayleigh = w.limits().rayleigh / limits.rayleigh;
+    // The weight, in a world with gravity: it follows the mass (gravity is left alone).
+    let mut p = Particles::default();
+    p.push(Vec3::new(0.0, 0.0, 0.01), R, RHO, 0);
+    let mut falling = world(
+        p,
+        vec![],
+        material(E, NU, 1.0, 0.0, RHO),
+        DemSettings {
+            time_step: Some(1e-6),
+            ..DemSettings::default()
+        },
+    );
+    let weight = falling.particles().mass[0] * falling.settings().gravity;
+    falling.scale_sphere_density(s).unwrap();
+    let weight_new = falling.particles().mass[0] * falling.settings().gravity;
     println!(
-        "density x {s:.6}: mass {mass:.6e} -> {:.6e} kg, gravity {:?} -> {:?}, Rayleigh step x \
-         {rayleigh:.6} (want {:.6})",
+        "density x {s:.6}: mass {mass:.6e} -> {:.6e} kg, weight {:.6e} -> {:.6e} N (want x s), \
+         Rayleigh step x {rayleigh:.6} (want {:.6})",
         w.particles().mass[0],
-        g,
-        w.settings().gravity,
+        weight.z,
+        weight_new.z,
         s.sqrt()
     );
     assert!((w.particles().mass[0] - m_new).abs() <= 1e-12 * m_new);
-    assert_eq!(w.settings().gravity, g);
+    assert!(weight.z < 0.0 && (weight_new.z - s * weight.z).abs() <= 1e-12 * weight.z.abs());
     assert!((rayleigh - s.sqrt()).abs() < 1e-9);
     check_elastic("sphere-wall after the density change", (w, t_c, d_max));
     // Damped: the restitution stays the material's.
