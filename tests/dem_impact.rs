@@ -51,6 +51,25 @@ fn on_wall(v: f64, e: f64, steps_per_contact: f64) -> (sim_core::dem::DemWorld, 
     (w, t_c, d_max)
 }
 
+/// The weight (z, N) of one sphere under the default gravity before and after `change`.
+fn weight_before_and_after(change: impl FnOnce(&mut sim_core::dem::DemWorld)) -> (f64, f64) {
+    let mut p = Particles::default();
+    p.push(Vec3::new(0.0, 0.0, 0.01), R, RHO, 0);
+    let mut w = world(
+        p,
+        vec![],
+        material(E, NU, 0.5, 0.0, RHO),
+        DemSettings {
+            time_step: Some(1e-6),
+            ..DemSettings::default()
+        },
+    );
+    let weight = |w: &sim_core::dem::DemWorld| (w.particles().mass[0] * w.settings().gravity).z;
+    let before = weight(&w);
+    change(&mut w);
+    (before, weight(&w))
+}
+
 fn check_elastic(name: &str, (mut w, t_c, d_max): (sim_core::dem::DemWorld, f64, f64)) {
     let imp = run_impact(&mut w, 100_000);
     let err_t = (imp.duration - t_c).abs() / t_c;
@@ -213,20 +232,7 @@ fn mass_scaling_is_a_heavier_sphere_of_the_same_weight() {
     let (e_before, e_after) = (before.v_after.z / v, after.v_after.z / v);
     let rayleigh = w.limits().rayleigh / limits.rayleigh;
     // The weight, in a world with gravity.
-    let mut p = Particles::default();
-    p.push(Vec3::new(0.0, 0.0, 0.01), R, RHO, 0);
-    let mut heavy = world(
-        p,
-        vec![],
-        material(E, NU, e, 0.0, RHO),
-        DemSettings {
-            time_step: Some(1e-6),
-            ..DemSettings::default()
-        },
-    );
-    let weight = heavy.particles().mass[0] * heavy.settings().gravity;
-    heavy.scale_inertia(s).unwrap();
-    let weight_scaled = heavy.particles().mass[0] * heavy.settings().gravity;
+    let (weight, weight_scaled) = weight_before_and_after(|w| w.scale_inertia(s).unwrap());
     println!(
         "mass x {s}: contact time {:.6e} -> {:.6e} s (x {:.5}, expected s^0.4 = {grow:.5}, rel err \
          {err_t:.2e}), peak overlap x {:.5} (rel err {err_d:.2e}), restitution {e_before:.5} -> \
@@ -235,12 +241,12 @@ fn mass_scaling_is_a_heavier_sphere_of_the_same_weight() {
         after.duration,
         after.duration / before.duration,
         after.max_overlap / before.max_overlap,
-        weight.z,
-        weight_scaled.z,
+        weight,
+        weight_scaled,
     );
     assert!(err_t < 1e-3 && err_d < 1e-3);
     assert!((e_after - e_before).abs() < 1e-3 * e_before);
-    assert!(weight.z < 0.0 && (weight_scaled.z - weight.z).abs() <= 1e-12 * weight.z.abs());
+    assert!(weight < 0.0 && (weight_scaled - weight).abs() <= 1e-12 * weight.abs());
     assert!((rayleigh - s.sqrt()).abs() < 1e-9);
     // Bad factors are refused, naming the field and the range, and change nothing.
     let mass = w.particles().mass[0];
@@ -275,30 +281,17 @@ fn a_density_change_makes_a_sphere_of_the_new_density() {
     w.set_time_step(t_c / 400.0, false).unwrap();
     let rayleigh = w.limits().rayleigh / limits.rayleigh;
     // The weight, in a world with gravity: it follows the mass (gravity is left alone).
-    let mut p = Particles::default();
-    p.push(Vec3::new(0.0, 0.0, 0.01), R, RHO, 0);
-    let mut falling = world(
-        p,
-        vec![],
-        material(E, NU, 1.0, 0.0, RHO),
-        DemSettings {
-            time_step: Some(1e-6),
-            ..DemSettings::default()
-        },
-    );
-    let weight = falling.particles().mass[0] * falling.settings().gravity;
-    falling.scale_sphere_density(s).unwrap();
-    let weight_new = falling.particles().mass[0] * falling.settings().gravity;
+    let (weight, weight_new) = weight_before_and_after(|w| w.scale_sphere_density(s).unwrap());
     println!(
         "density x {s:.6}: mass {mass:.6e} -> {:.6e} kg, weight {:.6e} -> {:.6e} N (want x s), \
          Rayleigh step x {rayleigh:.6} (want {:.6})",
         w.particles().mass[0],
-        weight.z,
-        weight_new.z,
+        weight,
+        weight_new,
         s.sqrt()
     );
     assert!((w.particles().mass[0] - m_new).abs() <= 1e-12 * m_new);
-    assert!(weight.z < 0.0 && (weight_new.z - s * weight.z).abs() <= 1e-12 * weight.z.abs());
+    assert!(weight < 0.0 && (weight_new - s * weight).abs() <= 1e-12 * weight.abs());
     assert!((rayleigh - s.sqrt()).abs() < 1e-9);
     check_elastic("sphere-wall after the density change", (w, t_c, d_max));
     // Damped: the restitution stays the material's.
