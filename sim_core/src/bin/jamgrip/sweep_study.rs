@@ -159,10 +159,13 @@ fn same_modulus(a: f64, b: f64) -> bool {
     (a / b - 1.0).abs() < 1e-9
 }
 
-/// The cycles of a sweep `data.csv` that `--resume` keeps: those at one of `moduli` (Pa) with a
-/// seed in `seeds`. The file must have this version's columns exactly, so that the kept fields
-/// and the new ones form one table; two rows of one (modulus, seed) are refused.
-fn finished_cycles(csv: &Path, moduli: &[f64], seeds: &[u64]) -> Result<Vec<SweepRow>, String> {
+/// The cycles of a sweep `data.csv` that `--resume` keeps: all of them, whatever their seed,
+/// so a resume with fewer `--seeds` than the table has (say the stiff end on two packings of a
+/// table that has a third at 1e7 and 1e8 Pa) keeps the other packings' rows instead of dropping
+/// them. The file must have this version's columns exactly, so that the kept fields and the new
+/// ones form one table; a row at a modulus that is not one of `moduli` (Pa) and two rows of one
+/// (modulus, seed) are refused, since neither can come from this sweep.
+fn finished_cycles(csv: &Path, moduli: &[f64]) -> Result<Vec<SweepRow>, String> {
     let table = CsvTable::read(csv)?;
     if table.header.join(",") != SWEEP_HEADER {
         return Err(format!(
@@ -174,13 +177,20 @@ fn finished_cycles(csv: &Path, moduli: &[f64], seeds: &[u64]) -> Result<Vec<Swee
     let points = sweep_points(&table)?;
     let fit_col = table.col("fit_holding_force_n")?;
     let mut kept: Vec<SweepRow> = Vec::new();
-    for ((_, fields), point) in table.rows.iter().zip(points) {
-        let in_sweep = moduli
+    for ((line, fields), point) in table.rows.iter().zip(points) {
+        if !moduli
             .iter()
             .any(|&e| same_modulus(e, point.youngs_modulus))
-            && point.seed.is_some_and(|s| seeds.contains(&s));
-        if !in_sweep {
-            continue;
+        {
+            let list: Vec<String> = moduli.iter().rev().map(|e| format!("{e:.3e}")).collect();
+            return Err(format!(
+                "--resume: {} line {line} is at E = {:e} Pa, which is not one of this sweep's \
+                 {} moduli ({} Pa); move the row or the file away",
+                csv.display(),
+                point.youngs_modulus,
+                moduli.len(),
+                list.join(", ")
+            ));
         }
         if kept.iter().any(|k| {
             k.point.seed == point.seed && same_modulus(k.point.youngs_modulus, point.youngs_modulus)
@@ -497,18 +507,23 @@ pub fn holding_force_sweep(
     let inputs_path = out.join("inputs.txt");
     let kept = if resume && csv_path.exists() {
         check_resume_inputs(&csv_path, &inputs_path, &inputs)?;
-        finished_cycles(&csv_path, &moduli, &seed_list)?
+        finished_cycles(&csv_path, &moduli)?
     } else {
         Vec::new()
     };
     std::fs::write(&inputs_path, &inputs)?;
     for r in &kept {
+        let seed = r.point.seed.unwrap_or_default();
         say(&format!(
-            "E {:.3e} Pa seed {}: holding {:.4} N, kept from {}",
+            "E {:.3e} Pa seed {seed}: holding {:.4} N, kept from {}{}",
             r.point.youngs_modulus,
-            r.point.seed.unwrap_or_default(),
             r.point.holding_force,
-            csv_path.display()
+            csv_path.display(),
+            if seed_list.contains(&seed) {
+                ""
+            } else {
+                " (a packing beyond --seeds: kept, not run)"
+            }
         ));
     }
     let tasks = cycles_to_run(&moduli, &seed_list, &kept, youngs_range);
@@ -935,29 +950,64 @@ mod tests {
         let e10 = format!("{:e}", moduli[0]);
         let e9 = format!("{:e}", moduli[2]);
         assert_eq!((e10.as_str(), e9.as_str()), ("1e10", "1e9"));
-        // Seed 4 is outside seeds 1-2 and 5e9 outside the sweep: both left out.
+        // Seed 4 is a packing beyond a resume's --seeds 2: kept (the table is not cut down to
+        // the seeds one run adds to it).
         let lines = [
             cycle_line(&e10, 2, 2.0, 1, "9.000000"),
             cycle_line(&e9, 1, 1.0, 1, "NaN"),
             cycle_line(&e10, 4, 3.0, 1, "1.0"),
-            cycle_line("5e9", 1, 3.0, 1, "1.0"),
         ];
         std::fs::write(&csv, format!("{SWEEP_HEADER}\n{}\n", lines.join("\n"))).unwrap();
-        let kept = finished_cycles(&csv, &moduli, &[1, 2]).unwrap();
+        let kept = finished_cycles(&csv, &moduli).unwrap();
         println!("{kept:#?}");
-        assert_eq!(kept.len(), 2);
-        assert_eq!(kept[0].point.seed, Some(2));
-        assert_eq!(kept[1].point.youngs_modulus, 1e9);
+        let cycles: Vec<(f64, Option<u64>)> = kept
+            .iter()
+            .map(|r| (r.point.youngs_modulus, r.point.seed))
+            .collect();
+        assert_eq!(
+            cycles,
+            vec![(1e10, Some(2)), (1e9, Some(1)), (1e10, Some(4))]
+        );
+        // Only the missing cycles of the run's seeds run; seed 4's row is neither run nor dropped.
+        let todo = cycles_to_run(&moduli[..3], &[1, 2], &kept, YoungsRange::ALL);
+        println!("to run: {todo:?}");
+        assert_eq!(todo.len(), 4);
+        assert!(todo
+            .iter()
+            .all(|&(e, s)| (s == 1 || s == 2) && !(e == 1e10 && s == 2)));
+        assert!(!todo.contains(&(1e9, 1)));
         // Written back, the kept fields are the lines read, the fit column recomputed: over
-        // (1e9, 1 N) and (1e10, 2 N), F = -1.111e9 / E + 2.111 N.
+        // (1e9, 1 N), (1e10, 2 N) and (1e10, 3 N), F = -1.666...e9 / E + 2.666... N.
         let points: Vec<SweepPoint> = kept.iter().map(|r| r.point).collect();
         let (a, b) = sweep_fit(&points).unwrap();
+        println!("fit a {a:e} b {b}");
+        assert!((a / (-5e9 / 3.0) - 1.0).abs() < 1e-9 && (b - 8.0 / 3.0).abs() < 1e-9);
         let text = sweep_csv(&kept, Some((a, b)));
         println!("{text}");
         let out: Vec<&str> = text.lines().collect();
         assert_eq!(out[0], SWEEP_HEADER);
         assert_eq!(out[1], cycle_line(&e9, 1, 1.0, 1, "1.000000"));
-        assert_eq!(out[2], cycle_line(&e10, 2, 2.0, 1, "2.000000"));
+        assert_eq!(out[2], cycle_line(&e10, 2, 2.0, 1, "2.500000"));
+        assert_eq!(out[3], cycle_line(&e10, 4, 3.0, 1, "2.500000"));
+        // A modulus that is not one of the sweep's: refused, naming the line and the moduli.
+        std::fs::write(
+            &csv,
+            format!(
+                "{SWEEP_HEADER}\n{}\n{}\n",
+                lines[0],
+                cycle_line("5e9", 1, 3.0, 1, "1")
+            ),
+        )
+        .unwrap();
+        let e = finished_cycles(&csv, &moduli).unwrap_err();
+        println!("{e}");
+        assert!(
+            e.contains("line 3")
+                && e.contains("5e9 Pa")
+                && e.contains("9 moduli")
+                && e.contains("3.162e9"),
+            "{e}"
+        );
         // Two rows of one cycle, or another version's columns: refused.
         std::fs::write(
             &csv,
@@ -968,11 +1018,11 @@ mod tests {
             ),
         )
         .unwrap();
-        let e = finished_cycles(&csv, &moduli, &[1, 2]).unwrap_err();
+        let e = finished_cycles(&csv, &moduli).unwrap_err();
         println!("{e}");
         assert!(e.contains("two rows") && e.contains("seed 2"), "{e}");
         std::fs::write(&csv, "youngs_modulus_pa,holding_force_n,valid\n1e10,1,1\n").unwrap();
-        let e = finished_cycles(&csv, &moduli, &[1]).unwrap_err();
+        let e = finished_cycles(&csv, &moduli).unwrap_err();
         assert!(e.contains("other columns"), "{e}");
 
         // A complete table resumes without running a cycle (and without packing): the file is
