@@ -887,8 +887,10 @@ fn repeatability_csv(rows: &[SeedRow]) -> String {
 }
 
 /// The seeds of a repeatability `data.csv` that `--resume` keeps: those in `1..=seeds` with
-/// both a soft and a rigid row. The file must have this version's columns exactly, so that the
-/// kept lines and the new ones form one table.
+/// both a soft and a rigid row (a seed with one of them runs again). The file must have this
+/// version's columns exactly, so that the kept lines and the new ones form one table. A row of a
+/// seed beyond `seeds` is refused rather than dropped: the study is `seeds` packings, and a
+/// resume must not shrink a table it was pointed at.
 fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
     let table = CsvTable::read(csv)?;
     if table.header.join(",") != REPEATABILITY_HEADER {
@@ -899,6 +901,21 @@ fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
         ));
     }
     let chart = chart_rows(&table)?;
+    if let Some(((line, _), beyond)) = table
+        .rows
+        .iter()
+        .zip(&chart)
+        .find(|(_, c)| !(1..=seeds).contains(&c.seed))
+    {
+        return Err(format!(
+            "--resume: {} line {line} is seed {} of {}, outside --seeds {seeds} (seeds 1-{seeds}); \
+             resume with --seeds {} or more to keep it, or move the file away",
+            csv.display(),
+            beyond.seed,
+            beyond.material,
+            beyond.seed.max(1)
+        ));
+    }
     let rows: Vec<SeedRow> = table
         .rows
         .iter()
@@ -1469,13 +1486,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("jamgrip-resume-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let csv = dir.join("data.csv");
-        // Seed 1 complete, seed 2 only soft (a study stopped mid-seed), seed 4 beyond --seeds 3.
+        // Seed 1 complete, seed 2 only soft (a study stopped mid-seed): seed 2 runs again.
         let lines = [
             seed_line("rigid", 1, 0.5),
             seed_line("soft", 1, 2.0),
             seed_line("soft", 2, 3.0),
-            seed_line("soft", 4, 9.0),
-            seed_line("rigid", 4, 1.0),
         ];
         std::fs::write(
             &csv,
@@ -1497,6 +1512,44 @@ mod tests {
             table,
             format!("{REPEATABILITY_HEADER}\n{}\n{}\n", lines[1], lines[0])
         );
+
+        // A seed beyond --seeds 3 is refused, not dropped, and the file is left as it was.
+        let with_seed_4 = format!(
+            "{REPEATABILITY_HEADER}\n{}\n{}\n",
+            lines.join("\n"),
+            seed_line("soft", 4, 9.0)
+        );
+        std::fs::write(&csv, &with_seed_4).unwrap();
+        let e = finished_seeds(&csv, 3).unwrap_err();
+        println!("{e}");
+        assert!(
+            e.contains("line 5 is seed 4 of soft, outside --seeds 3") && e.contains("--seeds 4"),
+            "{e}"
+        );
+        assert_eq!(
+            finished_seeds(&csv, 4).unwrap().len(),
+            2,
+            "seed 4 alone is not complete"
+        );
+        // The study itself refuses before it writes or runs anything.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let (soft, rigid) = (
+            root.join("params/gripper_eps_cup.yaml"),
+            root.join("params/gripper_glass_cup.yaml"),
+        );
+        let inputs = study_inputs(Fidelity::Full, &soft, &rigid).unwrap();
+        std::fs::write(dir.join("inputs.txt"), &inputs).unwrap();
+        let runner = Runner::new(1, 1, None).unwrap();
+        let e = repeatability(&soft, &rigid, Fidelity::Full, 3, true, &runner, &dir)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("outside --seeds 3"), "{e}");
+        assert_eq!(std::fs::read_to_string(&csv).unwrap(), with_seed_4);
+        assert_eq!(
+            std::fs::read_to_string(dir.join("inputs.txt")).unwrap(),
+            inputs
+        );
+        assert!(!dir.join("plot.png").exists());
 
         // Two rows for the same material and seed.
         std::fs::write(
