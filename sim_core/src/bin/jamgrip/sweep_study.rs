@@ -90,16 +90,19 @@ impl SweepRow {
             r.steps,
             r.time_step,
         )?;
+        // The point carries the forces as written (6 decimals), so the fit and the means of an
+        // unbroken sweep are those a resume computes from the rows it reads back.
+        let as_written = |x: f64| format!("{x:.6}").parse::<f64>().unwrap_or(x);
         Ok(SweepRow {
             head,
             tail,
             point: SweepPoint {
                 youngs_modulus: e,
                 seed: Some(seed),
-                holding_force: r.holding_force,
+                holding_force: as_written(r.holding_force),
                 valid: r.valid(),
-                continuum: r.continuum_holding_force,
-                lifting_force: r.lifting_force_before_pull,
+                continuum: as_written(r.continuum_holding_force),
+                lifting_force: as_written(r.lifting_force_before_pull),
             },
         })
     }
@@ -1068,6 +1071,42 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("--seeds must be at least 1")
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A row's point is what a resume reads back from its line, so the fit and the means of a
+    /// resumed sweep are those of the unbroken one to the last bit (before, the unbroken sweep
+    /// fitted the unrounded forces and its fit column moved in the 7th digit on a resume).
+    #[test]
+    fn a_row_carries_its_forces_as_written() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let spec = GripperSpec::load(&root.join("params/gripper_sweep_cup.yaml")).unwrap();
+        let mut r = spec.grip(Fidelity::Analytic, 1, &mut |_, _| {}).unwrap();
+        let rows: Vec<SweepRow> = [(1e7, 1.234_567_89), (1e8, 0.456_789_49)]
+            .iter()
+            .map(|&(e, f)| {
+                r.holding_force = f;
+                r.lifting_force_before_pull = f / 3.0;
+                SweepRow::of(e, 1, &r, 1.0).unwrap()
+            })
+            .collect();
+        let points: Vec<SweepPoint> = rows.iter().map(|r| r.point).collect();
+        println!("{points:?}");
+        assert_eq!(points[0].holding_force, 1.234568);
+        assert_eq!(points[1].holding_force, 0.456789);
+        let fit = sweep_fit(&points);
+        let dir =
+            std::env::temp_dir().join(format!("jamgrip-sweep-written-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let csv = dir.join("data.csv");
+        std::fs::write(&csv, sweep_csv(&rows, fit)).unwrap();
+        let read = read_sweep_points(&csv).unwrap();
+        assert_eq!(read, points, "the points read back are the points written");
+        assert_eq!(sweep_fit(&read), fit);
+        assert_eq!(
+            means_csv(&modulus_means(&read), sweep_fit(&read)),
+            means_csv(&modulus_means(&points), fit)
         );
         std::fs::remove_dir_all(&dir).unwrap();
     }
