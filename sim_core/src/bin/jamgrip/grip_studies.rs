@@ -907,13 +907,21 @@ fn finished_seeds(csv: &Path, seeds: u64) -> Result<Vec<SeedRow>, String> {
         .zip(&chart)
         .find(|(_, c)| !(1..=seeds).contains(&c.seed))
     {
+        let remedy = if beyond.seed == 0 {
+            "no --seeds keeps it (seeds are numbered from 1); move the row or the file away"
+                .to_string()
+        } else {
+            format!(
+                "resume with --seeds {} or more to keep it, or move the file away",
+                beyond.seed
+            )
+        };
         return Err(format!(
             "--resume: {} line {line} is seed {} of {}, outside --seeds {seeds} (seeds 1-{seeds}); \
-             resume with --seeds {} or more to keep it, or move the file away",
+             {remedy}",
             csv.display(),
             beyond.seed,
             beyond.material,
-            beyond.seed.max(1)
         ));
     }
     let rows: Vec<SeedRow> = table
@@ -1550,6 +1558,18 @@ mod tests {
             inputs
         );
         assert!(!dir.join("plot.png").exists());
+        // A seed 0 no --seeds can keep: the error says so instead of naming a --seeds.
+        std::fs::write(
+            &csv,
+            format!("{REPEATABILITY_HEADER}\n{}\n", seed_line("rigid", 0, 0.5)),
+        )
+        .unwrap();
+        let e = finished_seeds(&csv, 3).unwrap_err();
+        println!("{e}");
+        assert!(
+            e.contains("line 2 is seed 0 of rigid") && e.contains("numbered from 1"),
+            "{e}"
+        );
 
         // Two rows for the same material and seed.
         std::fs::write(
