@@ -15,6 +15,14 @@ gripper_sim:
       steps: 40000
       gravity: [0.0, 0.0, -9.81]
       neighbor_skin: 0.0008
+      # A numbering, not physics: at two or more threads the spheres are renumbered into slabs
+      # across x, so the thread chunks meet across the box's smallest cross-section (about
+      # 0.1 m x 0.04 m instead of the lattice order's 0.1 m x 0.1 m), once at the start (the
+      # spheres barely move sideways) and again every 100 cell searches. LIGGGHTS's default
+      # processor grid cuts its 2 MPI ranks across the longest side for the same reason.
+      # One thread keeps the input order.
+      spatial_sort_every: 100
+      spatial_order: slabs
       max_overlap_ratio: 0.1
       # The spheres fall at most 6 cm: sqrt(2 g h) = 1.08 m/s.
       impact_velocity: 1.1

@@ -2,7 +2,8 @@
 
 use integration_tests::{material, TestRng};
 use sim_core::dem::{
-    ContactTable, ContactVariant, DemSettings, DemWorld, Particles, PlaneWall, Vec3, WorldSnapshot,
+    ContactTable, ContactVariant, DemSettings, DemWorld, Particles, PlaneWall, SpatialOrder, Vec3,
+    WorldSnapshot,
 };
 
 /// 2000 frictional, damped spheres with seeded random start velocities falling into a box.
@@ -197,6 +198,98 @@ fn spatial_sorting_preserves_the_trajectory() {
     again.run(1000).expect("again");
     twice.run(1000).expect("twice");
     assert_eq!(state_bits(&again), state_bits(&twice));
+}
+
+/// Largest |a - b| over the spheres of two worlds, matched by original index (`Particles::id`),
+/// of the quantity `pick` selects.
+fn largest_difference(a: &DemWorld, b: &DemWorld, pick: impl Fn(&Particles, usize) -> Vec3) -> f64 {
+    let (pa, pb) = (a.particles(), b.particles());
+    let mut at_b = vec![0; pb.len()];
+    for k in 0..pb.len() {
+        at_b[pb.id[k] as usize] = k;
+    }
+    (0..pa.len())
+        .map(|k| (pick(pa, k) - pick(pb, at_b[pa.id[k] as usize])).norm())
+        .fold(0.0, f64::max)
+}
+
+/// On two threads the forces on the second chunk's spheres from the first chunk's rows (the
+/// overflow lists) are added after the parallel kernel. Run in 40 pieces of 50 steps, the
+/// 2-thread pour follows the 1-thread one to rounding, forces and torques included, so every
+/// such term is in place when a run returns (a lost or doubled one is a contact force, 1e-4 N
+/// and up here).
+#[test]
+fn two_threads_follow_one_thread_with_every_force_in_place_when_a_run_returns() {
+    let mut one = pour(42, 1);
+    let mut two = pour(42, 2);
+    for _ in 0..40 {
+        one.run(50).expect("1 thread");
+        two.run(50).expect("2 threads");
+    }
+    let dx = largest_difference(&one, &two, |p, k| p.position[k]);
+    let df = largest_difference(&one, &two, |p, k| p.force[k]);
+    let dt = largest_difference(&one, &two, |p, k| p.torque[k]);
+    let f_max = one
+        .particles()
+        .force
+        .iter()
+        .map(|f| f.norm())
+        .fold(0.0, f64::max);
+    println!(
+        "after 2000 steps in 40 runs, {} contacts: position {dx:.3e} m, force {df:.3e} N (largest \
+         force {f_max:.3e} N), torque {dt:.3e} N m apart between 1 and 2 threads",
+        two.diagnostics().contacts
+    );
+    assert!(
+        two.diagnostics().contacts > 500,
+        "the pour must be in contact"
+    );
+    assert!(dx < 1e-10, "positions {dx:.3e} m apart");
+    assert!(df < 1e-9 * f_max, "forces {df:.3e} N apart");
+    assert!(dt < 1e-12, "torques {dt:.3e} N m apart");
+}
+
+/// Slab renumbering ([`SpatialOrder::Slabs`]) changes only the summation order on two threads,
+/// and nothing at all on one (where it is not applied): the renumbered 2-thread pour follows the
+/// plain one to rounding and is deterministic; on one thread every sphere keeps its index and
+/// the state is bit-identical.
+#[test]
+fn slab_renumbering_changes_only_the_summation_order() {
+    let slabs = |s: &mut DemSettings| {
+        s.spatial_sort_every = 1;
+        s.spatial_order = SpatialOrder::Slabs;
+    };
+    let plain = pour_run_with(42, 2, 3000, |_| {});
+    let sorted = pour_run_with(42, 2, 3000, slabs);
+    let sp = sorted.particles();
+    let renumbered = (0..sp.len()).filter(|&k| sp.id[k] as usize != k).count();
+    let dx = largest_difference(&plain, &sorted, |p, k| p.position[k]);
+    println!(
+        "2 threads, 3000 steps: {renumbered} of {} spheres renumbered into slabs; largest position \
+         difference to the plain run {dx:.3e} m; {} contacts",
+        sp.len(),
+        sorted.diagnostics().contacts
+    );
+    assert!(renumbered > sp.len() / 2, "the sort must actually renumber");
+    assert!(
+        sorted.diagnostics().contacts > 500,
+        "the pour must be in contact"
+    );
+    assert!(
+        dx < 1e-10,
+        "slab run departs from the plain one by {dx:.3e} m"
+    );
+    let again = pour_run_with(42, 2, 3000, slabs);
+    assert_eq!(state_bits(&again), state_bits(&sorted));
+    let one_plain = pour_run_with(42, 1, 1000, |_| {});
+    let one_slabs = pour_run_with(42, 1, 1000, slabs);
+    assert!(one_slabs
+        .particles()
+        .id
+        .iter()
+        .enumerate()
+        .all(|(k, &id)| id as usize == k));
+    assert_eq!(state_bits(&one_slabs), state_bits(&one_plain));
 }
 
 /// The two-level neighbour list: the kernel walks the contact list, filtered from the cell

@@ -24,6 +24,7 @@ pub use kinematic::{KinematicSphere, SphereLoad, LOAD_BANDS};
 pub use material::{
     ContactTable, ContactVariant, Material, MaterialId, MaterialSpec, PairConstants, PairOverride,
 };
+pub use neighbors::SpatialOrder;
 pub use particles::Particles;
 pub use timestep::TimeStepLimits;
 pub use walls::PlaneWall;

@@ -237,23 +237,39 @@ impl NeighborList {
         }
     }
 
-    /// A renumbering of the spheres along a Morton (Z-order) curve through the neighbour cells:
-    /// `order[new] = old`. Spheres close in space get close indices, so the force loop's working
-    /// set no longer grows with the extent of the packing (LAMMPS sorts atoms for the same
-    /// reason). Ties keep the old order, so the result is deterministic.
-    pub fn spatial_order(&mut self, position: &[Vec3], radius: &[f64]) -> Vec<u32> {
+    /// A renumbering of the spheres by their neighbour cells, `order[new] = old`, in the order
+    /// `kind` ([`SpatialOrder`]). Spheres in the same cell keep their order, so the result is
+    /// deterministic.
+    pub fn spatial_order(
+        &mut self,
+        position: &[Vec3],
+        radius: &[f64],
+        kind: SpatialOrder,
+    ) -> Vec<u32> {
         if position.is_empty() {
             return Vec::new();
         }
         let r_max = radius.iter().cloned().fold(0.0, f64::max);
         let grid = self.bin(position, 2.0 * r_max + self.skin);
+        // Slabs: the longest axis of the grid slowest, then the shortest, the middle one fastest.
+        let mut axes = [0usize, 1, 2];
+        axes.sort_by_key(|&a| std::cmp::Reverse(grid.dims[a]));
+        let [slab, middle, layer] = axes;
+        let d = grid.dims;
         let mut keyed: Vec<(u64, u32)> = self
             .cell_of
             .iter()
             .enumerate()
             .map(|(i, &c)| {
                 let (x, y, z) = grid.coords(c as usize);
-                (morton3(x as u64, y as u64, z as u64), i as u32)
+                let key = match kind {
+                    SpatialOrder::Morton => morton3(x as u64, y as u64, z as u64),
+                    SpatialOrder::Slabs => {
+                        let c = [x, y, z];
+                        ((c[slab] * d[layer] + c[layer]) * d[middle] + c[middle]) as u64
+                    }
+                };
+                (key, i as u32)
             })
             .collect();
         keyed.sort_unstable();
@@ -477,6 +493,26 @@ impl ContactFilter<'_> {
             })
             .unwrap_or((Vec3::zeros(), 0))
     }
+}
+
+/// The order in which [`NeighborList::spatial_order`] renumbers the spheres.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SpatialOrder {
+    /// Along a Morton (Z-order) curve through the cells: spheres close in space get close
+    /// indices, so the force loop's working set no longer grows with the extent of the packing
+    /// (LAMMPS sorts atoms for the same reason). Pays for randomly ordered packings.
+    #[default]
+    Morton,
+    /// In slabs across the longest extent of the packing (cells along the longest axis
+    /// slowest, then along the shortest, the middle axis fastest), so that the contiguous
+    /// thread chunks are slabs cut where the packing's cross-section is smallest, and the
+    /// threads share the fewest spheres, as LAMMPS's processor grid is chosen for the least
+    /// surface between sub-domains. Only with two or more threads (the world keeps the order
+    /// at one thread). On the bench box, whose lattice order cuts its chunks across the
+    /// horizontal 0.1 m x 0.1 m section, this lifted 2 threads by 11 % on a host whose cores are
+    /// about 180 ns apart (README, "Against LIGGGHTS").
+    Slabs,
 }
 
 /// Interleaves the low 21 bits of x, y and z (Morton / Z-order code).
@@ -741,9 +777,36 @@ mod tests {
                 )
             })
             .collect();
-        let order = list.spatial_order(&pos, &vec![0.002; 64]);
+        let order = list.spatial_order(&pos, &vec![0.002; 64], SpatialOrder::Morton);
         let mut seen = order.clone();
         seen.sort_unstable();
         assert_eq!(seen, (0..64).collect::<Vec<u32>>(), "a permutation");
+    }
+
+    /// Slabs: a cloud three times longer in y than in x and z is renumbered with y slowest
+    /// (the thread chunks are then slabs across y), then z (the shortest extent), x (the middle
+    /// one) fastest.
+    #[test]
+    fn slab_order_runs_across_the_longest_axis_slowest() {
+        let mut list = NeighborList::new(0.0008);
+        // 4 x 12 x 3 sites, 5 mm apart (one per cell of 4.8 mm), in an order mixing the axes.
+        let mut pos = Vec::new();
+        for k in 0..144 {
+            let k = (k * 97) % 144;
+            let (x, y, z) = (k % 4, (k / 4) % 12, k / 48);
+            pos.push(Vec3::new(x as f64, y as f64, z as f64) * 0.005);
+        }
+        let order = list.spatial_order(&pos, &vec![0.002; pos.len()], SpatialOrder::Slabs);
+        let mut seen = order.clone();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..144).collect::<Vec<u32>>(), "a permutation");
+        let sorted: Vec<Vec3> = order.iter().map(|&o| pos[o as usize]).collect();
+        for w in sorted.windows(2) {
+            let key = |p: &Vec3| {
+                let c = |v: f64| (v / 0.005).round() as i64;
+                (c(p.y), c(p.z), c(p.x))
+            };
+            assert!(key(&w[0]) < key(&w[1]), "{:?} before {:?}", w[0], w[1]);
+        }
     }
 }

@@ -11,7 +11,7 @@ use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry}
 use super::isa::{isa_dispatch, Isa, VectorInstructions};
 use super::kinematic::{KinematicSphere, SphereLoad};
 use super::material::{ContactTable, MaterialId};
-use super::neighbors::NeighborList;
+use super::neighbors::{NeighborList, SpatialOrder};
 use super::parallel::{split_front, Team};
 use super::particles::Particles;
 use super::timestep::{hertz_contact_time, time_step_limits, SphereClass, TimeStepLimits};
@@ -65,10 +65,13 @@ pub struct DemSettings {
     /// Steps between two energy checks of the divergence detector (checked when a `run` ends,
     /// once at least this many steps have passed). Valid: >= 1.
     pub energy_check_every: u64,
-    /// Renumber the spheres along a Morton curve every this many cell searches (0: never).
-    /// Keeps the force loop cache-friendly in large packings; sphere `i` of
-    /// [`DemWorld::particles`] is then the one with original index `particles().id[i]`.
+    /// Renumber the spheres in [`DemSettings::spatial_order`] every this many cell searches
+    /// (0: never); sphere `i` of [`DemWorld::particles`] is then the one with original index
+    /// `particles().id[i]`.
     pub spatial_sort_every: u64,
+    /// The order of that renumbering. Default [`SpatialOrder::Morton`].
+    #[serde(default)]
+    pub spatial_order: SpatialOrder,
     /// Instruction sets the hot loops may use ([`super::isa`]). The state does not depend on it,
     /// bit for bit; the speed does.
     pub vector_instructions: VectorInstructions,
@@ -100,6 +103,7 @@ impl Default for DemSettings {
             energy_growth_limit: None,
             energy_check_every: 100,
             spatial_sort_every: 0,
+            spatial_order: SpatialOrder::Morton,
             vector_instructions: VectorInstructions::Auto,
         }
     }
@@ -523,8 +527,15 @@ impl DemWorld {
                 .refilter_on(&p.position, &p.radius, &self.team);
         } else {
             let sort_every = self.settings.spatial_sort_every;
-            if sort_every > 0 && self.neighbors.searches.is_multiple_of(sort_every) {
-                let order = self.neighbors.spatial_order(&p.position, &p.radius);
+            let order_kind = self.settings.spatial_order;
+            // Slabs only serve the thread chunks; one thread keeps the spheres' order.
+            let sorts = sort_every > 0
+                && (order_kind == SpatialOrder::Morton || self.settings.threads > 1)
+                && self.neighbors.searches.is_multiple_of(sort_every);
+            if sorts {
+                let order = self
+                    .neighbors
+                    .spatial_order(&p.position, &p.radius, order_kind);
                 self.renumber(&order);
                 let p = &self.particles;
                 self.neighbors

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dem::{
     ContactTable, ContactVariant, DemSettings, DemWorld, MaterialId, MaterialSpec, OverlapPolicy,
-    PairOverride, Particles, PlaneWall, Vec3, VectorInstructions,
+    PairOverride, Particles, PlaneWall, SpatialOrder, Vec3, VectorInstructions,
 };
 use crate::error::{check_finite3, check_positive, ConfigError};
 
@@ -44,6 +44,10 @@ pub struct BoxSceneSpec {
     /// Renumber the spheres spatially every this many cell searches (0: never). Default 0.
     #[serde(default)]
     pub spatial_sort_every: u64,
+    /// The order of that renumbering: `morton` (default) or `slabs` (thread chunks across the
+    /// packing's smallest cross-section; only at two or more threads).
+    #[serde(default)]
+    pub spatial_order: SpatialOrder,
     /// The law variant: `consistent` (default) or `liggghts`.
     #[serde(default)]
     pub contact_variant: ContactVariant,
@@ -250,6 +254,7 @@ impl BoxSceneSpec {
             energy_growth_limit: None,
             energy_check_every: 100,
             spatial_sort_every: self.spatial_sort_every,
+            spatial_order: self.spatial_order,
             vector_instructions: VectorInstructions::Auto,
         };
         Ok(BoxScene {
