@@ -9,8 +9,8 @@
 # (default 3 for the bench box, 1 for the scaling sizes), alternating the four configurations,
 # and the median throughput is reported with the range.
 #
-# Installs LIGGGHTS from Debian if it is missing. Writes results/liggghts-compare/data.csv and,
-# with --scaling, results/throughput/data.csv.
+# Installs LIGGGHTS from Debian if it is missing. Writes results/liggghts-compare/data.csv and
+# bench_box_run.txt (the report), and with --scaling results/throughput/data.csv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -57,9 +57,15 @@ run_jamgrip() {
 median() { tr ' ' '\n' | grep . | sort -g | awk '{ v[NR] = $1 } END { print v[int((NR + 1) / 2)] }'; }
 range() { tr ' ' '\n' | grep . | sort -g | awk 'NR == 1 { lo = $1 } { hi = $1 } END { printf "%.2f-%.2fM", lo / 1e6, hi / 1e6 }'; }
 
+# The cache-line round trip between the two CPUs, ns: on a VM it moves with where the host put
+# the vCPUs, and the 2-thread throughputs move with it (README, "Against LIGGGHTS").
+round_trip() { "$jamgrip" core-latency | awk -F': ' '$1 == "core_round_trip_ns" { print $2 }'; }
+
 compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT REPEAT -> prints, appends to $csv
   local label=$1 scene=$2 ldir=$3 linput=$4 repeat=$5
   local all_l1="" all_l2="" all_j1="" all_j2="" l1 l2 j1 j2 lz lc lk jz jc jk jb jz2 jc2 jk2
+  local rt_before rt_after
+  rt_before=$(round_trip)
   for _ in $(seq "$repeat"); do
     read -r l1 lz lc lk < <(run_liggghts "$ldir" "$linput" 1)
     read -r j1 jz jc jk jb < <(run_jamgrip "$scene" 1)
@@ -67,12 +73,14 @@ compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT REPEAT -> prints, 
     read -r j2 jz2 jc2 jk2 _ < <(run_jamgrip "$scene" 2)
     all_l1="$all_l1 $l1"; all_l2="$all_l2 $l2"; all_j1="$all_j1 $j1"; all_j2="$all_j2 $j2"
   done
+  rt_after=$(round_trip)
   l1=$(echo "$all_l1" | median); l2=$(echo "$all_l2" | median)
   j1=$(echo "$all_j1" | median); j2=$(echo "$all_j2" | median)
   awk -v label="$label" -v l1="$l1" -v l2="$l2" -v j1="$j1" -v j2="$j2" -v lz="$lz" -v lc="$lc" \
       -v lk="$lk" -v jz="$jz" -v jc="$jc" -v jk="$jk" -v jb="$jb" -v jz2="$jz2" -v jc2="$jc2" \
       -v repeat="$repeat" -v r1="$(echo "$all_l1" | range)" -v r2="$(echo "$all_l2" | range)" \
-      -v r3="$(echo "$all_j1" | range)" -v r4="$(echo "$all_j2" | range)" 'BEGIN {
+      -v r3="$(echo "$all_j1" | range)" -v r4="$(echo "$all_j2" | range)" \
+      -v rt1="$rt_before" -v rt2="$rt_after" 'BEGIN {
     best = (l2 > l1) ? l2 : l1
     printf "== %s (median of %d alternating runs; range in brackets)\n", label, repeat
     printf "liggghts_1proc_particle_steps_per_second: %.0f [%s]\n", l1, r1
@@ -87,16 +95,18 @@ compare() { # compare LABEL SCENE LIGGGHTS_DIR LIGGGHTS_INPUT REPEAT -> prints, 
     printf "mean_coordination: liggghts %s jamgrip %s (rel diff %.2f %%; 2 threads %s)\n", lc, jc, 100 * (jc - lc) / lc, jc2
     printf "kinetic_energy_j: liggghts %s jamgrip %s\n", lk, jk
     printf "jamgrip_bytes_per_particle: %s\n", jb
+    printf "core_round_trip_ns: before %s after %s\n", rt1, rt2
   }'
-  echo "$label,$repeat,$l1,$l2,$j1,$j2,$lz,$jz,$lc,$jc,$lk,$jk,$jb" >>"$csv"
+  echo "$label,$repeat,$l1,$l2,$j1,$j2,$lz,$jz,$lc,$jc,$lk,$jk,$jb,$rt_before,$rt_after" >>"$csv"
 }
 
-header="case,repeats,liggghts_1proc_pss,liggghts_2proc_pss,jamgrip_1thread_pss,jamgrip_2thread_pss,liggghts_mean_height_m,jamgrip_mean_height_m,liggghts_mean_coordination,jamgrip_mean_coordination,liggghts_kinetic_energy_j,jamgrip_kinetic_energy_j,jamgrip_bytes_per_particle"
+header="case,repeats,liggghts_1proc_pss,liggghts_2proc_pss,jamgrip_1thread_pss,jamgrip_2thread_pss,liggghts_mean_height_m,jamgrip_mean_height_m,liggghts_mean_coordination,jamgrip_mean_coordination,liggghts_kinetic_energy_j,jamgrip_kinetic_energy_j,jamgrip_bytes_per_particle,core_round_trip_ns_before,core_round_trip_ns_after"
 
 mkdir -p results/liggghts-compare
 csv=results/liggghts-compare/data.csv
 echo "$header" >"$csv"
-compare "bench_box (5200 spheres, shared/bench/liggghts_box.in)" params/bench_box.yaml bench liggghts_box.in "${REPEAT:-3}"
+compare "bench_box (5200 spheres, shared/bench/liggghts_box.in)" params/bench_box.yaml bench liggghts_box.in "${REPEAT:-3}" |
+  tee results/liggghts-compare/bench_box_run.txt
 
 if [ "${1:-}" = "--scaling" ]; then
   mkdir -p results/throughput

@@ -98,6 +98,20 @@ enum Command {
         #[arg(long, default_value_t = 500)]
         block: u64,
     },
+    /// The cache-line round trip between two CPUs of this machine (a spin hand-over through one
+    /// atomic word), one `key: value` per line. On a VM it shows where the host placed the
+    /// vCPUs, which decides how well two threads scale.
+    CoreLatency {
+        /// The two CPUs, pinned.
+        #[arg(long, num_args = 2, value_names = ["A", "B"], default_values_t = [0, 1])]
+        cpus: Vec<usize>,
+        /// Round trips per batch.
+        #[arg(long, default_value_t = 200_000)]
+        round_trips: u64,
+        /// Batches (the median is printed).
+        #[arg(long, default_value_t = 5)]
+        batches: usize,
+    },
     /// The continuum model: counterpressure and holding force of the evacuated hollow sphere
     /// (paper Eqs. 1, 3 and 8), one `key: value` per line.
     Continuum {
@@ -382,6 +396,7 @@ enum Command {
     },
 }
 
+mod core_latency;
 mod gap_study;
 mod grip_studies;
 mod make_box;
@@ -410,6 +425,13 @@ fn main() -> ExitCode {
             vector_instructions,
         } => bench(&run, vector_instructions.into()),
         Command::BenchIsa { run, block } => bench_isa(&run, block).map(|r| r.print()),
+        Command::CoreLatency {
+            cpus,
+            round_trips,
+            batches,
+        } => core_latency::measure(cpus[0], cpus[1], round_trips, batches)
+            .map(|m| m.print())
+            .map_err(Into::into),
         Command::MakeBox {
             particles,
             seed,
