@@ -13,6 +13,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use plotters::prelude::*;
+use rand_core::{Rng, SeedableRng};
 
 use super::grip_studies::{
     chart_top, check_resume_inputs, inputs_of, say, time_bar, CsvTable, Runner,
@@ -359,12 +360,174 @@ fn sweep_reading(means: &[ModulusMean]) -> Option<SweepReading> {
     Some(SweepReading { slope, plateau })
 }
 
-/// `jamgrip holding-force-sweep --plot-only`: redraws `out/plot.png` from `out/data.csv`.
+/// The slope of the means over [1e7, 1e8] Pa when the packings are resampled: how far the
+/// packings' scatter leaves it uncertain.
+#[derive(Debug, Clone, PartialEq)]
+struct SlopeSpread {
+    /// The two moduli the slope runs between, Pa.
+    moduli: (f64, f64),
+    /// Each packing with a row at both moduli: its seed and its own slope (None if it holds
+    /// 0 N at either end).
+    per_packing: Vec<(u64, Option<f64>)>,
+    /// 2.5 and 97.5 percentiles of the resampled slopes (None if fewer than 3 packings, or if
+    /// fewer than 20 resamples had a slope).
+    interval: Option<(f64, f64)>,
+    /// Resamples drawn, and those whose mean was 0 N at either end (no slope).
+    resamples: usize,
+    undefined: usize,
+}
+
+/// Resamples of [`slope_spread`], and the seed of their generator (fixed: the interval is a
+/// function of data.csv).
+const SLOPE_RESAMPLES: usize = 10_000;
+const SLOPE_RESAMPLE_SEED: u64 = 20_261_224;
+
+/// The per-packing slopes and a percentile bootstrap of the slope of the means between the
+/// moduli `reading` took its slope from: the packings with a row at both are drawn with
+/// replacement, as many as there are, and each draw's two means give a slope. None when
+/// `reading` has no slope or no packing (seed) has both rows.
+fn slope_spread(points: &[SweepPoint], reading: &SweepReading) -> Option<SlopeSpread> {
+    let (e_lo, e_hi) = match reading.slope? {
+        Ok(_) => {
+            // The moduli the slope was read at are those `sweep_reading` picked: recompute them
+            // from the points with the same rule.
+            let means = modulus_means(points);
+            let near = |target: f64| {
+                means
+                    .iter()
+                    .map(|m| m.youngs_modulus)
+                    .min_by(|x, y| (x / target).ln().abs().total_cmp(&(y / target).ln().abs()))
+            };
+            (near(1e7)?, near(1e8)?)
+        }
+        Err([(e_lo, _), (e_hi, _)]) => (e_lo, e_hi),
+    };
+    let force_at = |seed: u64, e: f64| {
+        points
+            .iter()
+            .find(|p| p.seed == Some(seed) && same_modulus(p.youngs_modulus, e))
+            .map(|p| p.holding_force)
+    };
+    let mut seeds: Vec<u64> = points.iter().filter_map(|p| p.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let pairs: Vec<(u64, f64, f64)> = seeds
+        .into_iter()
+        .filter_map(|s| Some((s, force_at(s, e_lo)?, force_at(s, e_hi)?)))
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let slope =
+        |lo: f64, hi: f64| (lo > 0.0 && hi > 0.0).then(|| (hi / lo).ln() / (e_hi / e_lo).ln());
+    let per_packing = pairs
+        .iter()
+        .map(|&(s, lo, hi)| (s, slope(lo, hi)))
+        .collect();
+    let n = pairs.len();
+    let (mut slopes, mut undefined) = (Vec::new(), 0);
+    let resamples = if n >= 3 { SLOPE_RESAMPLES } else { 0 };
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(SLOPE_RESAMPLE_SEED);
+    for _ in 0..resamples {
+        let (mut lo, mut hi) = (0.0, 0.0);
+        for _ in 0..n {
+            // n is small, so the modulo bias of a 64-bit draw is below 1e-17.
+            let k = (rng.next_u64() % n as u64) as usize;
+            lo += pairs[k].1;
+            hi += pairs[k].2;
+        }
+        match slope(lo, hi) {
+            Some(s) => slopes.push(s),
+            None => undefined += 1,
+        }
+    }
+    slopes.sort_by(f64::total_cmp);
+    let interval = (slopes.len() >= 20).then(|| {
+        let at = |q: f64| slopes[((q * (slopes.len() - 1) as f64).round()) as usize];
+        (at(0.025), at(0.975))
+    });
+    Some(SlopeSpread {
+        moduli: (e_lo, e_hi),
+        per_packing,
+        interval,
+        resamples,
+        undefined,
+    })
+}
+
+/// Prints the sweep's readings off `points`: the fit, the means per modulus (with more than
+/// one packing), the slope with its spread over the packings, and the plateau.
+fn print_readings(points: &[SweepPoint], seeds: u64) {
+    if let Some((a, b)) = sweep_fit(points) {
+        println!("fit: {}", fit_formula(a, b, 6, 6));
+    }
+    let means = modulus_means(points);
+    if seeds > 1 {
+        for m in &means {
+            println!(
+                "modulus_mean: E {:.3e} Pa, {} seeds, holding {:.5} +- {:.5} N, valid {}/{}, lifting {:.5} N",
+                m.youngs_modulus, m.seeds, m.mean, m.sd, m.valid_seeds, m.seeds, m.lifting_mean
+            );
+        }
+    }
+    let Some(reading) = sweep_reading(&means) else {
+        return;
+    };
+    match reading.slope {
+        None => println!(
+            "loglog_slope_1e7_1e8: not read (data.csv has no modulus within a factor of 2 \
+             of 1e7 Pa and of 1e8 Pa)"
+        ),
+        Some(Ok(slope)) => println!("loglog_slope_1e7_1e8: {slope:.4}"),
+        Some(Err([(e_lo, f_lo), (e_hi, f_hi)])) => println!(
+            "loglog_slope_1e7_1e8: undefined (holding force {f_lo:.4} N at E = {e_lo:.3e} \
+             Pa, {f_hi:.4} N at {e_hi:.3e} Pa)"
+        ),
+    }
+    if let Some(spread) = slope_spread(points, &reading) {
+        let list: Vec<String> = spread
+            .per_packing
+            .iter()
+            .map(|(s, k)| match k {
+                Some(k) => format!("seed {s} {k:.4}"),
+                None => format!("seed {s} undefined (0 N at an end)"),
+            })
+            .collect();
+        println!("loglog_slope_per_packing: {}", list.join(", "));
+        match spread.interval {
+            Some((lo, hi)) => println!(
+                "loglog_slope_1e7_1e8_bootstrap_95: [{lo:.4}, {hi:.4}] ({} packings drawn \
+                 with replacement, {} resamples, {} without a slope)",
+                spread.per_packing.len(),
+                spread.resamples,
+                spread.undefined
+            ),
+            None => println!(
+                "loglog_slope_1e7_1e8_bootstrap_95: not read ({} packings with both moduli; \
+                 at least 3 are needed)",
+                spread.per_packing.len()
+            ),
+        }
+    }
+    if let Some(p) = reading.plateau {
+        println!("plateau_mean_above_1e8_n: {p:.5}");
+    }
+}
+
+/// `jamgrip holding-force-sweep --plot-only`: redraws `out/plot.png` from `out/data.csv` and
+/// prints the readings.
 pub fn redraw_sweep(out: &Path, fidelity: Fidelity) -> Res {
     super::studies::register_font()?;
     let points = read_sweep_points(&out.join("data.csv"))?;
     let png = out.join("plot.png");
     draw_sweep(&png, &points, sweep_fit(&points), points.len(), fidelity)?;
+    let packings = {
+        let mut s: Vec<u64> = points.iter().filter_map(|p| p.seed).collect();
+        s.sort_unstable();
+        s.dedup();
+        s.len() as u64
+    };
+    print_readings(&points, packings);
     println!("plot: {}", png.display());
     Ok(())
 }
@@ -615,34 +778,7 @@ pub fn holding_force_sweep(
     rows.extend(done);
     write(&rows)?;
     let chart: Vec<SweepPoint> = rows.iter().map(|r| r.point).collect();
-    if let Some((a, b)) = sweep_fit(&chart) {
-        println!("fit: {}", fit_formula(a, b, 6, 6));
-    }
-    let means = modulus_means(&chart);
-    if seeds > 1 {
-        for m in &means {
-            println!(
-                "modulus_mean: E {:.3e} Pa, {} seeds, holding {:.5} +- {:.5} N, valid {}/{}, lifting {:.5} N",
-                m.youngs_modulus, m.seeds, m.mean, m.sd, m.valid_seeds, m.seeds, m.lifting_mean
-            );
-        }
-    }
-    if let Some(reading) = sweep_reading(&means) {
-        match reading.slope {
-            None => println!(
-                "loglog_slope_1e7_1e8: not read (data.csv has no modulus within a factor of 2 \
-                 of 1e7 Pa and of 1e8 Pa)"
-            ),
-            Some(Ok(slope)) => println!("loglog_slope_1e7_1e8: {slope:.4}"),
-            Some(Err([(e_lo, f_lo), (e_hi, f_hi)])) => println!(
-                "loglog_slope_1e7_1e8: undefined (holding force {f_lo:.4} N at E = {e_lo:.3e} \
-                 Pa, {f_hi:.4} N at {e_hi:.3e} Pa)"
-            ),
-        }
-        if let Some(p) = reading.plateau {
-            println!("plateau_mean_above_1e8_n: {p:.5}");
-        }
-    }
+    print_readings(&chart, seeds);
     println!("cycles_kept: {}", kept.len());
     println!("cycles_run: {}", tasks.len());
     // The sweep's cycles this run's range left out and data.csv still lacks.
@@ -875,6 +1011,67 @@ mod tests {
             continuum: 13.947001,
             lifting_force: holding / 2.0,
         }
+    }
+
+    /// The slope's spread over the packings: each packing's own slope, and a bootstrap
+    /// interval that holds the slope of the means, is the same on every call, counts the draws
+    /// without a slope, collapses onto the slope when the packings agree, and is not read from
+    /// fewer than three packings.
+    #[test]
+    fn the_slope_spread_resamples_the_packings() {
+        // Packings falling as E^-1, E^-0.5 and not at all, and a fourth holding 0 N at 1e8.
+        let mut pts = Vec::new();
+        for (seed, lo, hi) in [
+            (1, 10.0, 1.0),
+            (2, 4.0, 4.0 / 10f64.sqrt()),
+            (3, 2.0, 2.0),
+            (4, 1.0, 0.0),
+        ] {
+            pts.push(point(1e7, seed, lo, true));
+            pts.push(point(1e8, seed, hi, true));
+        }
+        pts.push(point(1e9, 1, 0.5, true));
+        let reading = sweep_reading(&modulus_means(&pts)).unwrap();
+        let slope = reading.slope.unwrap().unwrap();
+        let spread = slope_spread(&pts, &reading).unwrap();
+        println!("slope of the means {slope:.4}; {spread:?}");
+        assert_eq!(spread.moduli, (1e7, 1e8));
+        let own: Vec<(u64, Option<f64>)> = spread.per_packing.clone();
+        assert_eq!(own.iter().map(|p| p.0).collect::<Vec<_>>(), [1, 2, 3, 4]);
+        for (got, want) in own.iter().zip([Some(-1.0), Some(-0.5), Some(0.0), None]) {
+            match (got.1, want) {
+                (Some(g), Some(w)) => assert!((g - w).abs() < 1e-12, "{got:?}"),
+                (g, w) => assert_eq!(g, w),
+            }
+        }
+        let (lo, hi) = spread.interval.unwrap();
+        assert!(lo < slope && slope < hi, "[{lo}, {hi}] misses {slope}");
+        // A draw of packing 4 alone, (1/4)^4 of them, has no mean at 1e8: about 39 of 10000.
+        assert_eq!(spread.resamples, SLOPE_RESAMPLES);
+        assert!(
+            spread.undefined > 10 && spread.undefined < 100,
+            "{}",
+            spread.undefined
+        );
+        assert_eq!(slope_spread(&pts, &reading), Some(spread));
+        // Packings that agree leave no spread.
+        let same: Vec<SweepPoint> = (1..=3)
+            .flat_map(|s| [point(1e7, s, 3.0, true), point(1e8, s, 0.3, true)])
+            .collect();
+        let r = sweep_reading(&modulus_means(&same)).unwrap();
+        let (lo, hi) = slope_spread(&same, &r).unwrap().interval.unwrap();
+        assert!(
+            (lo + 1.0).abs() < 1e-12 && (hi + 1.0).abs() < 1e-12,
+            "[{lo}, {hi}]"
+        );
+        // Two packings: their slopes, no interval.
+        let two = &same[..4];
+        let r = sweep_reading(&modulus_means(two)).unwrap();
+        let spread = slope_spread(two, &r).unwrap();
+        assert_eq!(
+            (spread.per_packing.len(), spread.interval, spread.resamples),
+            (2, None, 0)
+        );
     }
 
     /// The means, spreads and the two readings of Fig. 10 against values worked by hand.
