@@ -510,8 +510,9 @@ pub enum SpatialOrder {
     /// threads share the fewest spheres, as LAMMPS's processor grid is chosen for the least
     /// surface between sub-domains. Only with two or more threads (the world keeps the order
     /// at one thread). On the bench box, whose lattice order cuts its chunks across the
-    /// horizontal 0.1 m x 0.1 m section, this lifted 2 threads by 11 % on a host whose cores are
-    /// about 180 ns apart (README, "Against LIGGGHTS").
+    /// horizontal 0.1 m x 0.1 m section, this lifted 2 threads by 11 % while the host's two
+    /// vCPUs were 370-450 ns apart for a cache-line round trip, and by 8-13 % while they were
+    /// 45-50 ns apart (README, "Against LIGGGHTS").
     Slabs,
 }
 

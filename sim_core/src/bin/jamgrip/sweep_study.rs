@@ -320,6 +320,8 @@ struct SweepReading {
     /// error holds the two (modulus, mean) pairs, Pa and N. None when the table has no mean
     /// within a factor of 2 of 1e7 or of 1e8 Pa (a sweep run in parts, `--min-youngs`).
     slope: Option<Result<f64, [(f64, f64); 2]>>,
+    /// The two moduli the slope is read between, Pa (None with `slope`).
+    slope_moduli: Option<(f64, f64)>,
     /// Mean of the means above 1e8 Pa, N (None if there are none).
     plateau: Option<f64>,
 }
@@ -342,22 +344,25 @@ fn sweep_reading(means: &[ModulusMean]) -> Option<SweepReading> {
             .filter(|m| (m.youngs_modulus / target).ln().abs() < 2f64.ln())
             .map(|m| (m.youngs_modulus, m.mean))
     };
-    let slope = near(1e7)
-        .zip(near(1e8))
-        .map(|((e_lo, f_lo), (e_hi, f_hi))| {
-            if f_lo > 0.0 && f_hi > 0.0 {
-                Ok((f_hi / f_lo).ln() / (e_hi / e_lo).ln())
-            } else {
-                Err([(e_lo, f_lo), (e_hi, f_hi)])
-            }
-        });
+    let ends = near(1e7).zip(near(1e8));
+    let slope = ends.map(|((e_lo, f_lo), (e_hi, f_hi))| {
+        if f_lo > 0.0 && f_hi > 0.0 {
+            Ok((f_hi / f_lo).ln() / (e_hi / e_lo).ln())
+        } else {
+            Err([(e_lo, f_lo), (e_hi, f_hi)])
+        }
+    });
     let above: Vec<f64> = means
         .iter()
         .filter(|m| m.youngs_modulus > 1.01e8)
         .map(|m| m.mean)
         .collect();
     let plateau = (!above.is_empty()).then(|| above.iter().sum::<f64>() / above.len() as f64);
-    Some(SweepReading { slope, plateau })
+    Some(SweepReading {
+        slope,
+        slope_moduli: ends.map(|((e_lo, _), (e_hi, _))| (e_lo, e_hi)),
+        plateau,
+    })
 }
 
 /// The slope of the means over [1e7, 1e8] Pa when the packings are resampled: how far the
@@ -387,21 +392,7 @@ const SLOPE_RESAMPLE_SEED: u64 = 20_261_224;
 /// replacement, as many as there are, and each draw's two means give a slope. None when
 /// `reading` has no slope or no packing (seed) has both rows.
 fn slope_spread(points: &[SweepPoint], reading: &SweepReading) -> Option<SlopeSpread> {
-    let (e_lo, e_hi) = match reading.slope? {
-        Ok(_) => {
-            // The moduli the slope was read at are those `sweep_reading` picked: recompute them
-            // from the points with the same rule.
-            let means = modulus_means(points);
-            let near = |target: f64| {
-                means
-                    .iter()
-                    .map(|m| m.youngs_modulus)
-                    .min_by(|x, y| (x / target).ln().abs().total_cmp(&(y / target).ln().abs()))
-            };
-            (near(1e7)?, near(1e8)?)
-        }
-        Err([(e_lo, _), (e_hi, _)]) => (e_lo, e_hi),
-    };
+    let (e_lo, e_hi) = reading.slope_moduli?;
     let force_at = |seed: u64, e: f64| {
         points
             .iter()
