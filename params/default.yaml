@@ -4,7 +4,7 @@
 # gripper_sim owns /clock (a deployment on hardware sets it false).
 gripper_sim:
   ros__parameters:
-    scene: gripper_eps            # a name in params/ or a YAML path; applied at sim/reset
+    scene: gripper_eps_free       # a name in params/ or a YAML path; applied at sim/reset
     fidelity: default             # default (the scene's default_fidelity) | analytic | coarse | medium | full; applied at sim/reset
     max_real_time_factor: 1.0     # sim s per wall s at most; 0 = unthrottled
     seed: 1                       # packing seed (coarse, full); applied at sim/reset

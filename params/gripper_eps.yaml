@@ -1,14 +1,25 @@
-# The gripping scene of the paper (section 3.2, Figs. 2, 3, 10) with soft, EPS-like granulate.
-# A spherical latex bag (r = 0.04 m, 1280 triangles) mounted at its top, partly filled, grips a
-# rigid sphere (r = 0.01 m, Table 2) that the stage pushes in from below and pulls out again.
-# Read by `jamgrip grip|force-signal|repeatability --scene` and by gripper_sim (--params-file).
+# The gripping scene of the paper (section 3.2, Figs. 2, 3) with soft, EPS-like granulate: a
+# spherical latex bag (r = 0.04 m, 1280 triangles) whose upper half sits in a rigid cup
+# (mount_angle 85: vertices within 85 deg of the top pole are fixed), filled and settled, then
+# stretched around its fill (membrane_slack 0.9, a balloon filled beyond its own size); the stage
+# pushes a rigid sphere (r = 0.01 m, Table 2) 40 mm into it from below, without a fluidizing
+# overpressure, the pump evacuates the bag to 90 kPa, and the stage pulls the sphere out.
+# Read by `jamgrip grip|force-signal|repeatability` (their default soft scene) and by gripper_sim.
+# Measured at full fidelity over six packings with the rigid scene params/gripper_glass.yaml
+# (results/repeatability; README, "Grain friction"): 11.80 +- 1.38 N, -15.7 %
+# against the experiment's 14 N, 33.5 x the glass grip. The grains' friction is EPS's published
+# 0.5 (below); with Table 1's 0.16 the scene held 1.96 +- 0.85 N (results/repeatability-cup-membrane).
+# The bag mounted only at its top (params/gripper_eps_free.yaml, mount 60 deg, no stretch, the
+# scene of issue 4's first sessions) loses the object under the vacuum and holds 0 N at every
+# fidelity (README, the gripping scene): its fill shrinks towards the mount and the membrane
+# leaves the object.
 gripper_sim:
   ros__parameters:
     gripper:
       seed: 1
       particle_radius: 0.002          # m, Table 1 (EPS beads of the experiment: 4.2 mm diameter)
       bag_radius: 0.04                # m, the paper's bag (the experiment: 73 mm diameter)
-      mount_angle: 60.0               # degrees: vertices within 60 deg of the top pole are fixed
+      mount_angle: 85.0               # degrees: vertices within 85 deg of the top pole are fixed (a cup)
       fill_fraction: 1.0              # of the bag's dense packing, lowest spheres first
       grain:                          # EPS beads
         # Horvath, "Expanded polystyrene (EPS) geofoam: an introduction to material behavior",
@@ -19,7 +30,11 @@ gripper_sim:
         youngs_modulus: 1.0e7         # Pa
         poisson_ratio: 0.1
         restitution: 0.5              # Table 1
-        friction: 0.16                # Table 1. EPS on EPS is 0.5 (params/gripper_eps_cup.yaml, which has it; README, "Grain friction")
+        # EPS on EPS: mu = 0.5 along molded faces (EPS Industry Alliance, "EPS geofoam: friction",
+        # geofoam.org/technical/friction; Sheeley and Negussey, "An investigation of geofoam
+        # interface strength behavior", ASCE, found that density, stress level and moisture
+        # hardly change the EPS-EPS interface strength). Glass keeps Table 1's 0.16.
+        friction: 0.5
         density: 30.0                 # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
@@ -39,16 +54,15 @@ gripper_sim:
         friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
         density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
       object_radius: 0.01             # m, Table 2
+      membrane_slack: 0.9             # the settled shape with springs 10 % shorter: a stretched bag
       suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
       time_step: null                 # s; null: time_step_fraction x the critical step
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
-      # The cheapest level within 15 % of full on the largest immersion force (jamgrip
-      # speed-accuracy --scene gripper_eps): coarse, 4.5 % at 1.1 s a cycle against full's 292 s,
-      # its grip process 1.29 x real time (README, "Fidelity levels"). The holding force is 0 N
-      # at every DEM level (issue 4).
-      default_fidelity: coarse
+      # Only the full level resolves the wrap (the coarser bags' facets are as large as the
+      # object: README, the gripping scene).
+      default_fidelity: full
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1
       settle:                         # the fill settles under gravity at ambient pressure
@@ -59,15 +73,15 @@ gripper_sim:
         consolidation_pressure: 10000.0 # Pa on the frictionless fill
       control_period: 0.0002          # s: process update and signal sample period
       process:
-        fluidize_overpressure: 1000.0 # Pa
+        fluidize_overpressure: 0.0    # Pa: none (an inflated bag only wraps a 33 deg cap)
         fluidize_time: 0.01           # s
         approach_gap: 0.005           # m below the bag's lowest point (the 1 kPa fluidize inflation must not reach it)
-        indentation_depth: 0.015      # m of stage travel after first contact
+        indentation_depth: 0.04       # m of stage travel after first contact (the bag radius: the most validation allows)
         immersion_speed: 0.1          # m/s
         relaxation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         vacuum_pressure: 90000.0      # Pa, the paper's p_vac
         vacuum_time_constant: 0.02    # s, pump lag
         evacuation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         pull_speed: 0.1               # m/s
-        pull_distance: 0.04           # m at most
+        pull_distance: 0.05           # m at most (at least approach_gap + indentation_depth)
         release_window: 0.002         # s without contact = released

@@ -1,14 +1,20 @@
-# The gripping scene of the paper (section 3.2, Figs. 2, 3, 10) with rigid, glass-like granulate.
-# A spherical latex bag (r = 0.04 m, 1280 triangles) mounted at its top, partly filled, grips a
-# rigid sphere (r = 0.01 m, Table 2) that the stage pushes in from below and pulls out again.
-# Read by `jamgrip grip|force-signal|repeatability --scene` and by gripper_sim (--params-file).
+# The gripping scene of the paper (section 3.2, Figs. 2, 3) with rigid, glass-like granulate: the
+# cup-mounted, stretched bag and the process of params/gripper_eps.yaml, with glass beads (the
+# materials are cited below); glass keeps Table 1's grain friction 0.16. Read by `jamgrip
+# grip|force-signal|repeatability` (their default rigid scene) and by gripper_sim.
+# Measured at full fidelity over six packings (jamgrip repeatability --fidelity full --seeds 6,
+# results/repeatability; README, "Grain friction"): glass never lifts the object
+# under the vacuum (it keeps pushing through the evacuation) and holds 0.35 +- 0.45 N, against
+# 11.80 +- 1.38 N for EPS: a ratio of the means of 33.5 (the experiment: about 19). With EPS at
+# the same friction 0.16: 1.96 +- 0.85 N, a ratio of 5.6 (results/repeatability-cup-membrane).
+# The bag mounted only at its top (params/gripper_glass_free.yaml) loses the object and holds 0 N.
 gripper_sim:
   ros__parameters:
     gripper:
       seed: 1
       particle_radius: 0.002          # m, Table 1 (EPS beads of the experiment: 4.2 mm diameter)
       bag_radius: 0.04                # m, the paper's bag (the experiment: 73 mm diameter)
-      mount_angle: 60.0               # degrees: vertices within 60 deg of the top pole are fixed
+      mount_angle: 85.0               # degrees: vertices within 85 deg of the top pole are fixed (a cup)
       fill_fraction: 1.0              # of the bag's dense packing, lowest spheres first
       grain:                          # glass beads
         # Soda-lime glass: E = 63-72 GPa, nu = 0.22, rho = 2500 kg/m^3 (for example Shelby,
@@ -39,16 +45,15 @@ gripper_sim:
         friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
         density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
       object_radius: 0.01             # m, Table 2
+      membrane_slack: 0.9             # the settled shape with springs 10 % shorter: a stretched bag
       suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
       time_step: null                 # s; null: time_step_fraction x the critical step
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
-      # The cheapest level within 15 % of full on the largest immersion force (jamgrip
-      # speed-accuracy --scene gripper_glass): medium, 9.7 % at 24.8 s a cycle against full's
-      # 325 s. coarse is 117 % off here: the mass scaling x 10 that EPS tolerates makes the
-      # heavy glass fill's inertia push back (README, "Fidelity levels").
-      default_fidelity: medium
+      # Only the full level resolves the wrap (the coarser bags' facets are as large as the
+      # object: README, the gripping scene).
+      default_fidelity: full
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1
       settle:                         # the fill settles under gravity at ambient pressure
@@ -59,15 +64,15 @@ gripper_sim:
         consolidation_pressure: 10000.0 # Pa on the frictionless fill
       control_period: 0.0002          # s: process update and signal sample period
       process:
-        fluidize_overpressure: 1000.0 # Pa
+        fluidize_overpressure: 0.0    # Pa: none (an inflated bag only wraps a 33 deg cap)
         fluidize_time: 0.01           # s
         approach_gap: 0.005           # m below the bag's lowest point (the 1 kPa fluidize inflation must not reach it)
-        indentation_depth: 0.015      # m of stage travel after first contact
+        indentation_depth: 0.04       # m of stage travel after first contact (the bag radius: the most validation allows)
         immersion_speed: 0.1          # m/s
         relaxation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         vacuum_pressure: 90000.0      # Pa, the paper's p_vac
         vacuum_time_constant: 0.02    # s, pump lag
         evacuation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         pull_speed: 0.1               # m/s
-        pull_distance: 0.04           # m at most
+        pull_distance: 0.05           # m at most (at least approach_gap + indentation_depth)
         release_window: 0.002         # s without contact = released

@@ -1,4 +1,4 @@
-# The cup scene params/gripper_glass_cup.yaml (rigid, glass-like granulate) with a faster protocol: the
+# The cup scene params/gripper_glass.yaml (rigid, glass-like granulate) with a faster protocol: the
 # object starts 1 mm below the bag instead of 5 mm and is pushed in at 0.2 m/s instead of 0.1.
 # Nothing else differs (test the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach).
 # The grip process takes 42 % fewer steps: on two threads at full fidelity it is about the

@@ -1,24 +1,32 @@
-# The gripping scene of the paper's E sweep (section 3.2, Fig. 10): the particles of Table 1
-# (E is swept from 1e6 to 1e10 Pa by `jamgrip holding-force-sweep`).
-# A spherical latex bag (r = 0.04 m, 1280 triangles) mounted at its top, partly filled, grips a
-# rigid sphere (r = 0.01 m, Table 2) that the stage pushes in from below and pulls out again.
-# Read by `jamgrip grip|force-signal|repeatability --scene` and by gripper_sim (--params-file).
+# The E sweep (paper Fig. 10) in the gripping scene of params/gripper_eps.yaml (the cup-mounted,
+# stretched bag and its process) with the particles of Table 1 at glass's density, 2500 kg/m^3
+# (E swept from 1e6 to 1e10 Pa by `jamgrip holding-force-sweep --scene params/gripper_sweep.yaml`).
+# Measured at full fidelity (README, "Grain friction"): seed 1 over 1e6-1e10 Pa holds 0-1.09 N
+# (results/holding-force-sweep-cup-membrane), two packings over 1e7-1e9 Pa 0-1.48 N
+# (results/holding-force-sweep-cup-seeds): no trend in E (log-log slope of the means over
+# [1e7, 1e8] +0.29; the paper: about -1); every run with E <= 3.2e7 Pa is flagged by the overlap
+# detector. With EPS's density (params/gripper_sweep_cup_light.yaml, the sweep's default scene)
+# ten packings fall with a slope of -0.62 (95 % over the packings [-1.07, -0.34]).
+# The bag mounted only at its top (params/gripper_sweep_free.yaml) loses the contact under the
+# vacuum at every E. Otherwise exactly params/gripper_sweep_free.yaml, whose comments give the
+# reasons for the values.
 gripper_sim:
   ros__parameters:
     gripper:
       seed: 1
       particle_radius: 0.002          # m, Table 1 (EPS beads of the experiment: 4.2 mm diameter)
       bag_radius: 0.04                # m, the paper's bag (the experiment: 73 mm diameter)
-      mount_angle: 60.0               # degrees: vertices within 60 deg of the top pole are fixed
+      mount_angle: 85.0               # degrees: vertices within 85 deg of the top pole are fixed (a cup)
       fill_fraction: 1.0              # of the bag's dense packing, lowest spheres first
       grain:                          # Table 1
         youngs_modulus: 1.0e8         # Pa, overridden by the sweep
         poisson_ratio: 0.245
         restitution: 0.5
         friction: 0.16
-        # Not given by the paper. Glass-like: the step scales as sqrt(rho / E), and the quasi-static
-        # holding force does not depend on the density beyond the fill's weight (0.1 N per
-        # 1000 kg/m^3 at full resolution), so a lighter grain would only cost steps at high E.
+        # Not given by the paper. Glass-like. The density does matter: at grain friction 0.5 the
+        # same packings hold 78 % more at 1e7 Pa and 48 % more at 1e8 with EPS's 30 kg/m^3
+        # (params/gripper_sweep_cup_friction_light.yaml; README, "The slope range with EPS's
+        # density"), and a lighter grain costs steps at every E: the step scales as sqrt(rho / E).
         density: 2500.0               # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
@@ -38,15 +46,15 @@ gripper_sim:
         friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
         density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
       object_radius: 0.01             # m, Table 2
+      membrane_slack: 0.9             # the settled shape with springs 10 % shorter: a stretched bag
       suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
       time_step: null                 # s; null: time_step_fraction x the critical step
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
-      # The cheapest level within 15 % of full on the largest immersion force at E = 1e8 Pa
-      # (jamgrip speed-accuracy --scene gripper_sweep): medium, 1.7 % at 12.6 s a cycle against
-      # full's 128 s; coarse is 43 % off (the mass scaling fails for heavy grains, as on glass).
-      default_fidelity: medium
+      # Only the full level resolves the wrap (the coarser bags' facets are as large as the
+      # object: README, the gripping scene).
+      default_fidelity: full
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1
       settle:                         # the fill settles under gravity at ambient pressure
@@ -57,15 +65,15 @@ gripper_sim:
         consolidation_pressure: 10000.0 # Pa on the frictionless fill
       control_period: 0.0002          # s: process update and signal sample period
       process:
-        fluidize_overpressure: 1000.0 # Pa
+        fluidize_overpressure: 0.0    # Pa: none (an inflated bag only wraps a 33 deg cap)
         fluidize_time: 0.01           # s
         approach_gap: 0.005           # m below the bag's lowest point (the 1 kPa fluidize inflation must not reach it)
-        indentation_depth: 0.015      # m of stage travel after first contact
+        indentation_depth: 0.04       # m of stage travel after first contact (the bag radius: the most validation allows)
         immersion_speed: 0.1          # m/s
         relaxation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         vacuum_pressure: 90000.0      # Pa, the paper's p_vac
         vacuum_time_constant: 0.02    # s, pump lag
         evacuation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         pull_speed: 0.1               # m/s
-        pull_distance: 0.04           # m at most
+        pull_distance: 0.05           # m at most (at least approach_gap + indentation_depth)
         release_window: 0.002         # s without contact = released

@@ -1,6 +1,6 @@
-# The E sweep of params/gripper_sweep_cup.yaml (paper Fig. 10 in the cup variant of the gripping
+# The E sweep of params/gripper_sweep.yaml (paper Fig. 10 in the cup variant of the gripping
 # scene) with one change: the grains' friction is 0.5, EPS's published value (the citation is in
-# params/gripper_eps_cup.yaml), instead of Table 1's 0.16. With 0.16 the holding force has no trend
+# params/gripper_eps.yaml), instead of Table 1's 0.16. With 0.16 the holding force has no trend
 # in E (README); with 0.5 the EPS cup scene holds 12 N. This sweep asks whether softness matters
 # once the fill grips: `jamgrip holding-force-sweep --fidelity full --scene
 # params/gripper_sweep_cup_friction.yaml --jobs 2 --threads 1` (results/holding-force-sweep-cup-friction).
@@ -16,7 +16,7 @@ gripper_sim:
         youngs_modulus: 1.0e8         # Pa, overridden by the sweep
         poisson_ratio: 0.245
         restitution: 0.5
-        friction: 0.5                 # EPS on EPS (params/gripper_eps_cup.yaml); Table 1: 0.16
+        friction: 0.5                 # EPS on EPS (params/gripper_eps.yaml); Table 1: 0.16
         # Not given by the paper. Glass-like. The density does matter: with EPS's 30 kg/m^3
         # (params/gripper_sweep_cup_friction_light.yaml) the same packings hold 78 % more at
         # 1e7 Pa and 48 % more at 1e8 (README, "The slope range with EPS's density"), and a

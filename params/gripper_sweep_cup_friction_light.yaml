@@ -1,6 +1,6 @@
 # The E sweep of params/gripper_sweep_cup_friction.yaml (paper Fig. 10, cup scene, EPS's
 # friction 0.5) with one change: the grains weigh 30 kg/m^3, EPS's density (the citation is in
-# params/gripper_eps_cup.yaml), instead of 2500 kg/m^3. Table 1 gives no density. At 1e7 Pa the
+# params/gripper_eps.yaml), instead of 2500 kg/m^3. Table 1 gives no density. At 1e7 Pa the
 # heavy grains held 5.6 N and these 11.0 N with the same packing. The fill's weight is 3.9 N
 # against 0.05 N. The time step goes as sqrt(rho / E), so a cycle costs 9.1 x the steps of the
 # heavy sweep. One cycle per modulus and packing: `jamgrip grip --fidelity full --threads 1
@@ -18,11 +18,11 @@ gripper_sim:
         youngs_modulus: 1.0e8         # Pa, overridden by the sweep
         poisson_ratio: 0.245
         restitution: 0.5
-        friction: 0.5                 # EPS on EPS (params/gripper_eps_cup.yaml); Table 1: 0.16
+        friction: 0.5                 # EPS on EPS (params/gripper_eps.yaml); Table 1: 0.16
         # The heavy sweep's comment expected the density to matter only through the fill's
         # weight, and little. Measured at 1e7 Pa, one packing: 5.6 N at 2500 kg/m^3 against
         # 11.0 N at 30 (README, "Grain friction").
-        density: 30.0                 # kg/m^3, EPS (params/gripper_eps_cup.yaml); the heavy sweep: 2500
+        density: 30.0                 # kg/m^3, EPS (params/gripper_eps.yaml); the heavy sweep: 2500
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
         friction: 1.16

@@ -1,11 +1,11 @@
-# The E sweep of params/gripper_sweep_cup.yaml (paper Fig. 10, cup scene, Table 1's grains with
+# The E sweep of params/gripper_sweep.yaml (paper Fig. 10, cup scene, Table 1's grains with
 # their friction 0.16) with one change: the grains weigh 30 kg/m^3, EPS's density (the citation is
-# in params/gripper_eps_cup.yaml), instead of 2500 kg/m^3. Table 1 gives no density. At grain
+# in params/gripper_eps.yaml), instead of 2500 kg/m^3. Table 1 gives no density. At grain
 # friction 0.5 the light grains held 78 % more at 1e7 Pa than the heavy ones
 # (params/gripper_sweep_cup_friction_light.yaml); this scene asks the same at the paper's own
 # friction, where the heavy sweep showed no trend in E. One cycle per modulus and packing:
 # `jamgrip grip --fidelity full --threads 1 --youngs E --packing <seed S's file> --scene <this
-# file with seed: S>` (results/holding-force-sweep-cup-light-table1; README, "Grain friction").
+# file with seed: S>` (results/holding-force-sweep; README, "Grain friction").
 gripper_sim:
   ros__parameters:
     gripper:
@@ -21,7 +21,7 @@ gripper_sim:
         friction: 0.16
         # Not given by the paper: EPS's. The time step goes as sqrt(rho / E), so a cycle costs
         # 9.1 x the steps of the heavy sweep.
-        density: 30.0                 # kg/m^3, EPS (params/gripper_eps_cup.yaml); the heavy sweep: 2500
+        density: 30.0                 # kg/m^3, EPS (params/gripper_eps.yaml); the heavy sweep: 2500
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
         friction: 1.16

@@ -22,7 +22,7 @@ gripper_sim:
         friction: 0.16
         # Not given by the paper: EPS's. The time step goes as sqrt(rho / E), so a cycle costs
         # 9.1 x the steps of the heavy sweep.
-        density: 30.0                 # kg/m^3, EPS (params/gripper_eps_cup.yaml); the heavy sweep: 2500
+        density: 30.0                 # kg/m^3, EPS (params/gripper_eps.yaml); the heavy sweep: 2500
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
         friction: 1.16

@@ -1,4 +1,4 @@
-# The E sweep of params/gripper_sweep_cup.yaml (paper Fig. 10, cup scene, Table 1's grains at
+# The E sweep of params/gripper_sweep.yaml (paper Fig. 10, cup scene, Table 1's grains at
 # 2500 kg/m^3 with their friction 0.16) with one change: the grains lose their weight once the
 # fill has settled (weightless_process: true; gravity is zero from the end of the settling on).
 # A diagnostic, not a physical scene: at this friction the light grains of

@@ -38,7 +38,7 @@ fn bad_process_parameters_are_refused_before_anything_runs() {
         }),
     ];
     for (field, break_it) in cases {
-        let mut spec = scene("gripper_eps.yaml");
+        let mut spec = scene("gripper_eps_free.yaml");
         break_it(&mut spec);
         let started = Instant::now();
         let err = spec
@@ -94,7 +94,7 @@ fn bad_fidelity_fields_are_refused_with_the_field_and_range() {
         }),
     ];
     for (field, range, break_it) in cases {
-        let mut spec = scene("gripper_eps.yaml");
+        let mut spec = scene("gripper_eps_free.yaml");
         break_it(&mut spec);
         let msg = spec
             .grip(Fidelity::Medium, 1, &mut |_, _| {
@@ -109,7 +109,7 @@ fn bad_fidelity_fields_are_refused_with_the_field_and_range() {
 
 #[test]
 fn analytic_fidelity_gives_eq_8_above_the_critical_friction_and_nothing_below() {
-    let base = scene("gripper_eps.yaml");
+    let base = scene("gripper_eps_free.yaml");
     for mu in [
         0.3,
         CRITICAL_FRICTION * 0.999,
@@ -144,7 +144,7 @@ fn analytic_fidelity_gives_eq_8_above_the_critical_friction_and_nothing_below() 
 
 #[test]
 fn a_coarse_soft_grip_runs_every_phase_in_order() {
-    let spec = scene("gripper_eps.yaml");
+    let spec = scene("gripper_eps_free.yaml");
     let started = Instant::now();
     let r = spec.grip(Fidelity::Coarse, 2, &mut |_, _| {}).unwrap();
     let wall = started.elapsed().as_secs_f64();
@@ -237,7 +237,7 @@ fn a_coarse_soft_grip_runs_every_phase_in_order() {
 /// the check it ran on for four more control periods, and its lifting force read 43 kN.
 #[test]
 fn a_bag_turned_inside_out_stops_the_process_before_the_blow_up() {
-    let mut spec = scene("gripper_glass.yaml");
+    let mut spec = scene("gripper_glass_free.yaml");
     spec.seed = 3;
     let r = spec.grip(Fidelity::Coarse, 1, &mut |_, _| {}).unwrap();
     let largest = r.signal.iter().map(|s| s.force_z.abs()).fold(0.0, f64::max);
@@ -269,7 +269,7 @@ fn a_bag_turned_inside_out_stops_the_process_before_the_blow_up() {
 
 #[test]
 fn the_grain_membrane_friction_mixes_by_the_rule_unless_the_scene_sets_it() {
-    let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let mut spec = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     let packing = spec.pack().expect("packing");
     let pairs = |spec: &GripperSpec| {
         let rig = spec.rig(&packing, 1, &mut |_, _| {}).expect("rig");
@@ -326,7 +326,7 @@ fn the_wrap_angle_is_the_polar_angle_of_the_lowest_touching_vertex() {
 fn a_nodes_control_period_is_whole_steps_and_the_scenes_own_period_is_unchanged() {
     // gripper_sim exchanges state with its controllers once per its own `control_period`
     // (1 ms), not the scene's 0.2 ms: the rig steps the nearest whole number of steps.
-    let spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let spec = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     let packing = spec.pack().unwrap();
     let mut own = spec.rig(&packing, 1, &mut |_, _| {}).unwrap();
     let mut over = spec.rig(&packing, 1, &mut |_, _| {}).unwrap();
@@ -357,7 +357,7 @@ fn a_nodes_control_period_is_whole_steps_and_the_scenes_own_period_is_unchanged(
 
 #[test]
 fn fluidized_grains_lose_their_friction_until_the_vacuum_and_regain_it() {
-    let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let mut spec = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     spec.fluidized_friction = Some(0.0);
     let packing = spec.pack().unwrap();
     let mut rig = spec.rig(&packing, 1, &mut |_, _| {}).unwrap();
@@ -391,7 +391,7 @@ fn fluidized_grains_lose_their_friction_until_the_vacuum_and_regain_it() {
     rig.advance(z, 0.0).unwrap();
     assert!(rig.is_fluidized(), "venting fluidizes again");
     // Without the option nothing switches.
-    let plain = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let plain = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     let mut rig = plain.rig(&packing, 1, &mut |_, _| {}).unwrap();
     assert!(!rig.is_fluidized());
     let z = rig.stage_position();
@@ -413,7 +413,7 @@ fn fluidized_grains_lose_their_friction_until_the_vacuum_and_regain_it() {
 /// so the same file on disk, and the same settled fill), and the process world has no gravity.
 #[test]
 fn a_weightless_process_settles_as_before_and_runs_without_gravity() {
-    let plain = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let plain = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     let mut weightless = plain.clone();
     weightless.weightless_process = true;
     assert_eq!(
@@ -440,7 +440,7 @@ fn a_weightless_process_settles_as_before_and_runs_without_gravity() {
 /// step's fraction. A density out of range is refused by name and range.
 #[test]
 fn a_process_grain_density_settles_as_before_and_runs_with_the_new_grains() {
-    let plain = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let plain = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     let mut heavy = plain.clone();
     let factor = 80.0;
     heavy.process_grain_density = Some(factor * plain.grain.density);
@@ -491,12 +491,15 @@ fn a_process_grain_density_settles_as_before_and_runs_with_the_new_grains() {
     }
 }
 
+/// The shipped gripping scenes (the cup scenes) are the free bag that first shipped under their
+/// names with the cup edits and nothing else: so every comparison between the two in the README
+/// is of the mount, the stretch and the protocol alone.
 #[test]
-fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
+fn the_shipped_cup_scenes_are_the_free_bag_with_the_cup_edits() {
     for (plain, cup) in [
-        ("gripper_eps.yaml", "gripper_eps_cup.yaml"),
-        ("gripper_glass.yaml", "gripper_glass_cup.yaml"),
-        ("gripper_sweep.yaml", "gripper_sweep_cup.yaml"),
+        ("gripper_eps_free.yaml", "gripper_eps.yaml"),
+        ("gripper_glass_free.yaml", "gripper_glass.yaml"),
+        ("gripper_sweep_free.yaml", "gripper_sweep.yaml"),
     ] {
         let mut base = scene(plain);
         let cup = scene(cup);
@@ -507,7 +510,7 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
         base.process.indentation_depth = 0.04;
         base.process.pull_distance = 0.05;
         base.default_fidelity = Fidelity::Full;
-        if plain == "gripper_eps.yaml" {
+        if plain == "gripper_eps_free.yaml" {
             // The EPS cup scene's grains have EPS's own friction (README, "Grain friction").
             assert_eq!(base.grain.friction, 0.16);
             base.grain.friction = 0.5;
@@ -515,14 +518,14 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
         assert_eq!(base, cup, "{plain} with the cup edits");
     }
     // The friction sweep is the cup sweep with EPS's grain friction, and nothing else.
-    let mut sweep = scene("gripper_sweep_cup.yaml");
+    let mut sweep = scene("gripper_sweep.yaml");
     let with_friction = scene("gripper_sweep_cup_friction.yaml");
     with_friction.validate().expect("valid");
     assert_eq!(sweep.grain.friction, 0.16);
-    sweep.grain.friction = scene("gripper_eps_cup.yaml").grain.friction;
+    sweep.grain.friction = scene("gripper_eps.yaml").grain.friction;
     assert_eq!(
         sweep, with_friction,
-        "gripper_sweep_cup.yaml with the EPS friction"
+        "gripper_sweep.yaml with the EPS friction"
     );
 }
 
@@ -534,8 +537,8 @@ fn the_cup_scenes_are_the_shipped_scenes_with_the_cup_edits() {
 #[test]
 fn the_fast_cup_scenes_are_the_cup_scenes_with_a_faster_approach() {
     for (cup, fast) in [
-        ("gripper_eps_cup.yaml", "gripper_eps_cup_fast.yaml"),
-        ("gripper_glass_cup.yaml", "gripper_glass_cup_fast.yaml"),
+        ("gripper_eps.yaml", "gripper_eps_cup_fast.yaml"),
+        ("gripper_glass.yaml", "gripper_glass_cup_fast.yaml"),
     ] {
         let mut base = scene(cup);
         let fast = scene(fast);
@@ -567,11 +570,7 @@ fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
             "gripper_sweep_cup_friction_light.yaml",
             0.5,
         ),
-        (
-            "gripper_sweep_cup.yaml",
-            "gripper_sweep_cup_light.yaml",
-            0.16,
-        ),
+        ("gripper_sweep.yaml", "gripper_sweep_cup_light.yaml", 0.16),
     ] {
         let mut base = scene(heavy);
         let light_spec = scene(light);
@@ -588,12 +587,12 @@ fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
         assert_eq!(base, light_spec, "{heavy} with 30 kg/m^3");
     }
     // The weightless diagnostic is the heavy cup sweep with its weight off after the settling.
-    let mut base = scene("gripper_sweep_cup.yaml");
+    let mut base = scene("gripper_sweep.yaml");
     let weightless = scene("gripper_sweep_cup_weightless.yaml");
     weightless.validate().expect("valid");
     assert!(!base.weightless_process && weightless.weightless_process);
     base.weightless_process = true;
-    assert_eq!(base, weightless, "gripper_sweep_cup.yaml without weight");
+    assert_eq!(base, weightless, "gripper_sweep.yaml without weight");
     // The crossed test: each weightless fill grips with the other fill's grains, and the two
     // settle as the heavy and the light sweep do (their settled keys are those sweeps').
     for (settled_as, crossed, process_density) in [
@@ -633,7 +632,7 @@ fn the_light_and_weightless_sweep_scenes_are_the_cup_sweeps_with_one_change() {
 /// membrane's friction too, 1.0 of the normal force at its holding force on 2 threads.)
 #[test]
 fn the_coarse_cup_grips_holding_profile_sums_to_the_holding_force() {
-    let spec = scene("gripper_eps_cup.yaml");
+    let spec = scene("gripper_eps.yaml");
     assert!(!spec.object_touches_grains);
     let grains = spec.grain.friction;
     let r = spec.grip(Fidelity::Coarse, 2, &mut |_, _| {}).unwrap();
@@ -680,7 +679,7 @@ fn the_coarse_cup_grips_holding_profile_sums_to_the_holding_force() {
 /// and s = 10.)
 #[test]
 fn mass_scaling_lengthens_the_step_at_the_default_fraction() {
-    let mut spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
+    let mut spec = scene("gripper_eps_free.yaml").at_fidelity(Fidelity::Coarse);
     spec.time_step_fraction = None;
     let packing = spec.pack().unwrap();
     let step_at = |scale: f64| {
@@ -709,7 +708,7 @@ fn mass_scaling_lengthens_the_step_at_the_default_fraction() {
 /// grain modulus or thread count is refused naming the field; a damaged file is refused.
 #[test]
 fn a_settled_fill_read_from_its_file_grips_bit_for_bit_as_one_settled_in_place() {
-    let spec = scene("gripper_eps_cup.yaml").at_fidelity(Fidelity::Coarse);
+    let spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Coarse);
     let fast = scene("gripper_eps_cup_fast.yaml").at_fidelity(Fidelity::Coarse);
     let packing = spec.pack().unwrap();
     let dir = std::env::temp_dir().join(format!("jamgrip-settled-{}", std::process::id()));

@@ -150,7 +150,7 @@ mod tests {
     fn parses_every_ros_argument_and_keeps_the_rest() {
         let a = RosArgs::parse(args(
             "--fast --ros-args -r __ns:=/left_gripper/ -r __node:=sim -r load_cell/wrench:=/x \
-             -p seed:=3 -p scene:=gripper_glass --params-file a.yaml -- tail",
+             -p seed:=3 -p scene:=gripper_glass_free --params-file a.yaml -- tail",
         ))
         .unwrap();
         assert_eq!(a.namespace.as_deref(), Some("/left_gripper"));

@@ -669,7 +669,7 @@ mod tests {
     #[test]
     fn only_an_optional_string_may_be_empty() {
         let specs = vec![
-            ParamSpec::string("scene", "gripper_eps", &[], "scene"),
+            ParamSpec::string("scene", "gripper_eps_free", &[], "scene"),
             ParamSpec::optional_string("packing_dir", "directory or none"),
         ];
         let p = Params::declare(specs, None, "/g/n", &[], &[]).unwrap();
@@ -686,7 +686,7 @@ mod tests {
         p.set_all(&[("packing_dir".into(), ParameterValue::String(String::new()))])
             .unwrap();
         assert_eq!(p.values().string("packing_dir"), "");
-        assert_eq!(p.values().string("scene"), "gripper_eps");
+        assert_eq!(p.values().string("scene"), "gripper_eps_free");
     }
 
     #[test]

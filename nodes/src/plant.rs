@@ -20,7 +20,7 @@ pub fn params_dir() -> PathBuf {
 }
 
 /// The file of scene `scene`: a path (it has a `/` or ends in `.yaml`), or a name in
-/// [`params_dir`] (`gripper_eps` is `params/gripper_eps.yaml`).
+/// [`params_dir`] (`gripper_eps_free` is `params/gripper_eps_free.yaml`).
 pub fn scene_path(scene: &str) -> PathBuf {
     if scene.contains('/') || scene.ends_with(".yaml") {
         PathBuf::from(scene)
@@ -280,7 +280,7 @@ mod tests {
 
     #[test]
     fn default_fidelity_is_the_scenes_own_choice_and_names_pass_through() {
-        let spec = load_scene("gripper_eps", 1).expect("the shipped scene loads");
+        let spec = load_scene("gripper_eps_free", 1).expect("the shipped scene loads");
         assert_eq!(
             resolve_fidelity(SCENE_DEFAULT_FIDELITY, &spec).unwrap(),
             spec.default_fidelity

@@ -176,7 +176,7 @@ fn every_gripper_level_runs_and_reports_cost_and_error() {
     let dir = temp_dir("gripper");
     // A bag of 26 mm with 2.5 mm spheres and a level-2 membrane, a 6 mm object.
     let scene = scene_variant(
-        "gripper_eps",
+        "gripper_eps_free",
         &[
             ("bag_radius: 0.04 ", "bag_radius: 0.026 "),
             ("particle_radius: 0.002 ", "particle_radius: 0.0025 "),
@@ -205,7 +205,7 @@ fn every_gripper_level_runs_and_reports_cost_and_error() {
         spec.bag_radius / 5.0
     );
     assert!((coarse.particle_radius - 0.2 * spec.bag_radius).abs() < 1e-12);
-    let paper = GripperSpec::load(&repo().join("params/gripper_eps.yaml")).unwrap();
+    let paper = GripperSpec::load(&repo().join("params/gripper_eps_free.yaml")).unwrap();
     assert!((paper.at_fidelity(Fidelity::Coarse).particle_radius - 0.006).abs() < 1e-15);
     assert_eq!(coarse.membrane.level, 1);
     assert_eq!(coarse.process_mass_scale, 10.0);
@@ -234,9 +234,9 @@ fn each_shipped_scene_defaults_to_the_cheapest_level_within_its_bound() {
     let rows = read_csv(&repo().join("results/speed-accuracy/data.csv"));
     for (scene, default) in [
         ("hollow_sphere", default_of("hollow_sphere")),
-        ("gripper_eps", default_of("gripper_eps")),
-        ("gripper_glass", default_of("gripper_glass")),
-        ("gripper_sweep", default_of("gripper_sweep")),
+        ("gripper_eps_free", default_of("gripper_eps_free")),
+        ("gripper_glass_free", default_of("gripper_glass_free")),
+        ("gripper_sweep_free", default_of("gripper_sweep_free")),
     ] {
         let mine: Vec<&Row> = rows.iter().filter(|r| r.get("scene") == scene).collect();
         assert!(

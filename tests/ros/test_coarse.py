@@ -21,7 +21,7 @@ def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite, tmp_
     # the node and jamgrip share their files. A second reset starts from the settled fill.
     packs = tmp_path / "packs"  # created by gripper_sim
     start_suite(ns="/coarse", remaps=["/clock:=/coarse/clock"],
-                params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass",
+                params={"gripper_sim": {"fidelity": "coarse", "scene": "gripper_glass_free",
                                         "max_real_time_factor": 0.0, "packing_dir": str(packs)}})
     wait_for_nodes(ros, "/coarse", NODES)
     t = time.time()
@@ -37,7 +37,7 @@ def test_a_coarse_grip_through_the_nodes_matches_sim_core(ros, start_suite, tmp_
     # gripper_sim runs the coarse level on 1 thread, and the thread count is in the key.
     assert settled.name.startswith("settled_seed1_") and settled.name.endswith("_threads1.cbor")
     written = {f: f.read_bytes() for f in files}
-    scene = os.path.join(REPO, "params", "gripper_glass.yaml")
+    scene = os.path.join(REPO, "params", "gripper_glass_free.yaml")
     out = jamgrip_grip_output("coarse", scene, "--packing", str(packing))
     assert f"packing: read from {packing}" in out
     reference = float(re.search(r"^holding_force_n: (\S+)", out, re.M).group(1))
@@ -73,7 +73,7 @@ def test_the_soft_scene_at_its_default_level_runs_through_and_flags_an_invalid_r
     # so, a WARN with valid=false on /diagnostics and `valid: false` in the reply. Through the
     # nodes the coarse level's peak overlap lands near the shipped 0.1 r limit (0.1001 r seen),
     # so this copy of the scene halves the limit, to make the flag certain.
-    text = open(os.path.join(REPO, "params", "gripper_eps.yaml")).read()
+    text = open(os.path.join(REPO, "params", "gripper_eps_free.yaml")).read()
     default = re.search(r"^\s*default_fidelity:\s*(\w+)", text, re.M).group(1)
     tight = re.sub(r"^(\s*max_overlap_ratio:\s*)0\.1\b", r"\g<1>0.05", text, flags=re.M)
     assert tight != text

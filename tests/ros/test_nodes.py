@@ -353,7 +353,7 @@ def test_parameters_list_get_set_and_invalid_sets_are_refused_unchanged(ros, sui
 
 
 def test_the_grip_matches_sim_core_and_does_not_depend_on_the_wall_clock(ros, suite):
-    reference = jamgrip_grip("analytic", "gripper_eps")
+    reference = jamgrip_grip("analytic", "gripper_eps_free")
     forces = {}
     for rtf in (1.0, 0.0):
         assert set_params(ros, "/gripper/gripper_sim", max_real_time_factor=rtf)[0].successful

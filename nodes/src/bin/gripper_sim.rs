@@ -54,9 +54,9 @@ fn specs() -> Vec<ParamSpec> {
     vec![
         ParamSpec::string(
             "scene",
-            "gripper_eps",
+            "gripper_eps_free",
             &[],
-            "Gripper scene: a name in params/ (gripper_eps, gripper_glass, gripper_sweep) or a YAML path; applied at sim/reset",
+            "Gripper scene: a name in params/ (gripper_eps_free, gripper_glass_free, gripper_sweep_free) or a YAML path; applied at sim/reset",
         ),
         ParamSpec::string(
             "fidelity",

@@ -189,7 +189,7 @@ mod tests {
     use super::*;
 
     fn spec() -> GripperSpec {
-        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../params/gripper_eps.yaml");
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../params/gripper_eps_free.yaml");
         GripperSpec::load(&root).expect("the shipped scene loads")
     }
 

@@ -1542,8 +1542,8 @@ mod tests {
         // The study itself refuses before it writes or runs anything.
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         let (soft, rigid) = (
-            root.join("params/gripper_eps_cup.yaml"),
-            root.join("params/gripper_glass_cup.yaml"),
+            root.join("params/gripper_eps.yaml"),
+            root.join("params/gripper_glass.yaml"),
         );
         let inputs = study_inputs(Fidelity::Full, &soft, &rigid).unwrap();
         std::fs::write(dir.join("inputs.txt"), &inputs).unwrap();
@@ -1596,8 +1596,8 @@ mod tests {
         // The inputs: the digests follow the content, not the path.
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         let (soft, rigid) = (
-            root.join("params/gripper_eps_cup.yaml"),
-            root.join("params/gripper_glass_cup.yaml"),
+            root.join("params/gripper_eps.yaml"),
+            root.join("params/gripper_glass.yaml"),
         );
         let copy = dir.join("soft.yaml");
         std::fs::copy(&soft, &copy).unwrap();
@@ -1676,7 +1676,7 @@ mod tests {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         for (study, logs) in [
             ("force-signal-cup-membrane", [1.4367, 1.0861]),
-            ("force-signal-cup-friction", [12.0063, 1.0861]),
+            ("force-signal", [12.0063, 1.0861]),
         ] {
             let csv = root.join("results").join(study).join("data.csv");
             read_back_signal(&csv, logs);
@@ -1710,7 +1710,7 @@ mod tests {
     #[test]
     fn the_force_signal_chart_of_a_run_equals_the_one_read_back() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-        let spec = GripperSpec::load(&root.join("params/gripper_eps_cup.yaml")).unwrap();
+        let spec = GripperSpec::load(&root.join("params/gripper_eps.yaml")).unwrap();
         // On 2 threads, where this coarse cycle holds 0.56 N (on 1 thread it holds nothing).
         let (r, _) = run_cycle_from(&spec, Fidelity::Coarse, 2, "soft", None).unwrap();
         let run = SignalChart::of(&r);
@@ -1758,8 +1758,8 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         let (soft, rigid) = (
-            root.join("params/gripper_eps_cup.yaml"),
-            root.join("params/gripper_glass_cup.yaml"),
+            root.join("params/gripper_eps.yaml"),
+            root.join("params/gripper_glass.yaml"),
         );
         let header = "material,time_s,force_z_n,phase\n";
         let good = format!(

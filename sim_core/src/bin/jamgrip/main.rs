@@ -319,7 +319,7 @@ enum Command {
     /// Holding force against the granulate's Young's modulus, log spaced from 1e6 to 1e10 Pa,
     /// with a hyperbolic fit and the continuum value (paper Fig. 10): CSV and PNG in --out.
     HoldingForceSweep {
-        #[arg(long, default_value = "params/gripper_sweep.yaml")]
+        #[arg(long, default_value = "params/gripper_sweep_cup_light.yaml")]
         scene: PathBuf,
         /// Fidelity: coarse, medium or full (default: the scene's default_fidelity).
         #[arg(long)]
@@ -364,7 +364,7 @@ enum Command {
     /// the critical step, wall time and the error of the headline number against `full` at the
     /// finest step (CSV rows of the scene merged into --out/data.csv; Pareto chart plot.png).
     SpeedAccuracy {
-        /// A scene name in params/ (hollow_sphere, gripper_eps, gripper_glass) or a YAML path.
+        /// A scene name in params/ (hollow_sphere, gripper_eps_free, gripper_glass_free, gripper_sweep_free) or a YAML path.
         #[arg(long, required_unless_present = "plot_only")]
         scene: Option<String>,
         /// Time steps as fractions of the critical step (each level's recipe step is added).
@@ -817,6 +817,75 @@ fn continuum(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The three gripper studies run without options are the studies the README shows: the
+    /// shipped cup scenes (Figs. 2, 3) and the Fig. 10 sweep scene, whose committed directories
+    /// are the defaults' `--out`, made from the same scene content at the scene's default
+    /// fidelity, so `--resume` (and `--plot-only`) accept them. An edit of a shipped scene's
+    /// values without a re-run fails here.
+    #[test]
+    fn the_gripper_studies_default_to_the_scenes_and_directories_of_the_committed_results() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+        let fidelity_of = |scene: &std::path::Path| {
+            sim_core::scene::GripperSpec::load(&root.join(scene))
+                .unwrap()
+                .default_fidelity
+        };
+        /// A study's scene files by role, its output directory and its parameters.
+        type DefaultStudy = (
+            Vec<(&'static str, PathBuf)>,
+            PathBuf,
+            Vec<(&'static str, String)>,
+        );
+        let mut checked = Vec::new();
+        for study in ["force-signal", "repeatability", "holding-force-sweep"] {
+            let cli = Cli::try_parse_from(["jamgrip", study]).expect("the defaults parse");
+            let (scenes, out, params): DefaultStudy = match cli.command {
+                Command::ForceSignal {
+                    soft, rigid, out, ..
+                }
+                | Command::Repeatability {
+                    soft, rigid, out, ..
+                } => (vec![("soft", soft), ("rigid", rigid)], out, vec![]),
+                Command::HoldingForceSweep {
+                    scene, out, points, ..
+                } => (
+                    vec![("scene", scene)],
+                    out,
+                    vec![("points", points.to_string())],
+                ),
+                _ => unreachable!(),
+            };
+            let files: Vec<(&str, PathBuf)> =
+                scenes.iter().map(|(n, p)| (*n, root.join(p))).collect();
+            let file_refs: Vec<(&str, &std::path::Path)> =
+                files.iter().map(|(n, p)| (*n, p.as_path())).collect();
+            let inputs =
+                grip_studies::inputs_of(fidelity_of(&scenes[0].1), &params, &file_refs).unwrap();
+            let dir = root.join(&out);
+            println!("{study}: {scenes:?} -> {}", out.display());
+            assert!(dir.join("data.csv").exists(), "{}", dir.display());
+            grip_studies::check_resume_inputs(
+                &dir.join("data.csv"),
+                &dir.join("inputs.txt"),
+                &inputs,
+            )
+            .unwrap();
+            assert!(std::fs::read_to_string(dir.join("inputs.txt")).is_ok());
+            checked.push(scenes);
+        }
+        let name = |p: &PathBuf| p.display().to_string();
+        assert_eq!(name(&checked[1][0].1), "params/gripper_eps.yaml");
+        assert_eq!(name(&checked[1][1].1), "params/gripper_glass.yaml");
+        assert_eq!(
+            checked[0], checked[1],
+            "Fig. 2 and Fig. 3 grip the same scenes"
+        );
+        assert_eq!(
+            name(&checked[2][0].1),
+            "params/gripper_sweep_cup_light.yaml"
+        );
+    }
 
     /// `bench-isa` on the bench box for a few blocks: both runs advance, and the best instruction
     /// set ends in the baseline's state bit for bit.

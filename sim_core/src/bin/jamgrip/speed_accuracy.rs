@@ -66,7 +66,7 @@ impl Scene {
     }
 }
 
-/// A scene name in `params/` (`hollow_sphere`, `gripper_eps`, ...) or a YAML path.
+/// A scene name in `params/` (`hollow_sphere`, `gripper_eps_free`, ...) or a YAML path.
 pub fn scene_path(scene: &str) -> PathBuf {
     let p = PathBuf::from(scene);
     if p.exists() || scene.contains('/') || scene.ends_with(".yaml") {

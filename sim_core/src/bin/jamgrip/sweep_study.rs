@@ -1269,7 +1269,7 @@ mod tests {
     #[test]
     fn a_row_carries_its_forces_as_written() {
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-        let spec = GripperSpec::load(&root.join("params/gripper_sweep_cup.yaml")).unwrap();
+        let spec = GripperSpec::load(&root.join("params/gripper_sweep.yaml")).unwrap();
         let mut r = spec.grip(Fidelity::Analytic, 1, &mut |_, _| {}).unwrap();
         let rows: Vec<SweepRow> = [(1e7, 1.234_567_89), (1e8, 0.456_789_49)]
             .iter()
@@ -1358,7 +1358,7 @@ mod tests {
         };
         let runner = Runner::new(1, 1, None).unwrap();
         let e = holding_force_sweep(
-            &root.join("params/gripper_sweep.yaml"),
+            &root.join("params/gripper_sweep_free.yaml"),
             Fidelity::Coarse,
             plan,
             &runner,
@@ -1402,7 +1402,7 @@ mod tests {
         let (both, second, resumed) = (dir.join("both"), dir.join("second"), dir.join("resumed"));
         std::fs::create_dir_all(&dir).unwrap();
         let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-        let scene = root.join("params/gripper_sweep.yaml");
+        let scene = root.join("params/gripper_sweep_free.yaml");
         let text = std::fs::read_to_string(&scene).unwrap();
         assert_eq!(text.matches("      seed: 1\n").count(), 1);
         let seed2 = dir.join("seed2.yaml");

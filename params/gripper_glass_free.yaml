@@ -1,25 +1,19 @@
-# The gripping scene of the paper (section 3.2) with rigid, glass-like granulate, in the variant that
-# gives the first DEM lift (README, the wrap table): the upper half of the bag held by a rigid
-# cup (mount_angle 85), the settled bag stretched around its fill (membrane_slack 0.9, a balloon
-# filled beyond its own size), no fluidizing overpressure, 40 mm of stage travel after contact.
-# Otherwise exactly the scene of the matching params/gripper_*.yaml, whose comments cite the
-# materials. Measured at full fidelity over six packings (jamgrip repeatability --fidelity full
-# --soft params/gripper_eps_cup.yaml --rigid params/gripper_glass_cup.yaml --seeds 6; README,
-# "Contacts through the membrane"): EPS lifts the object during the evacuation in all 6 packings
-# (1.1-3.4 N; seed 1: -1.79 N at 85.6 kPa) and holds 1.96 +- 0.85 N; glass never lifts (it keeps
-# pushing through the evacuation) and holds 0.35 +- 0.45 N: a ratio of the means of 5.6, not
-# the experiment's 19. (Before the object stopped touching grains through the membrane: 0.257
-# and 0.250 N, ratio 1.03.) With EPS's own grain friction (0.5) in the EPS cup scene: 11.80 +-
-# 1.38 N against this scene's 0.35 +- 0.45 N, a ratio of 33.5 (results/repeatability-cup-friction,
-# README "Grain friction"). This comment changed after both studies, so their inputs.txt no
-# longer match this file and `--resume` of either refuses it.
+# The gripping scene of the paper (section 3.2) as first built, with rigid, glass-like granulate.
+# A spherical latex bag (r = 0.04 m, 1280 triangles) mounted at its top, partly filled, is to grip a
+# rigid sphere (r = 0.01 m, Table 2) that the stage pushes in from below and pulls out again.
+# THE FREE BAG: this scene does not hold the object. Mounted only within 60 deg of its top
+# and not stretched, the bag shrinks towards the mount under the vacuum and leaves the object a
+# few ms into the evacuation: 0 N at every fidelity (README, the gripping scene). The gripping
+# scene is params/gripper_glass.yaml (the upper half in a rigid cup, the bag stretched).
+# Kept as the documented failure and for the node suite's tests at the coarse level; its materials
+# are cited below.
 gripper_sim:
   ros__parameters:
     gripper:
       seed: 1
       particle_radius: 0.002          # m, Table 1 (EPS beads of the experiment: 4.2 mm diameter)
       bag_radius: 0.04                # m, the paper's bag (the experiment: 73 mm diameter)
-      mount_angle: 85.0               # degrees: vertices within 85 deg of the top pole are fixed (a cup)
+      mount_angle: 60.0               # degrees: vertices within 60 deg of the top pole are fixed
       fill_fraction: 1.0              # of the bag's dense packing, lowest spheres first
       grain:                          # glass beads
         # Soda-lime glass: E = 63-72 GPa, nu = 0.22, rho = 2500 kg/m^3 (for example Shelby,
@@ -50,15 +44,16 @@ gripper_sim:
         friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
         density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
       object_radius: 0.01             # m, Table 2
-      membrane_slack: 0.9             # the settled shape with springs 10 % shorter: a stretched bag
       suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
       time_step: null                 # s; null: time_step_fraction x the critical step
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
-      # Only the full level resolves the wrap (the coarser bags' facets are as large as the
-      # object: README, the gripping scene).
-      default_fidelity: full
+      # The cheapest level within 15 % of full on the largest immersion force (jamgrip
+      # speed-accuracy --scene gripper_glass_free): medium, 9.7 % at 24.8 s a cycle against full's
+      # 325 s. coarse is 117 % off here: the mass scaling x 10 that EPS tolerates makes the
+      # heavy glass fill's inertia push back (README, "Fidelity levels").
+      default_fidelity: medium
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1
       settle:                         # the fill settles under gravity at ambient pressure
@@ -69,15 +64,15 @@ gripper_sim:
         consolidation_pressure: 10000.0 # Pa on the frictionless fill
       control_period: 0.0002          # s: process update and signal sample period
       process:
-        fluidize_overpressure: 0.0    # Pa: none (an inflated bag only wraps a 33 deg cap)
+        fluidize_overpressure: 1000.0 # Pa
         fluidize_time: 0.01           # s
         approach_gap: 0.005           # m below the bag's lowest point (the 1 kPa fluidize inflation must not reach it)
-        indentation_depth: 0.04       # m of stage travel after first contact (the bag radius: the most validation allows)
+        indentation_depth: 0.015      # m of stage travel after first contact
         immersion_speed: 0.1          # m/s
         relaxation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         vacuum_pressure: 90000.0      # Pa, the paper's p_vac
         vacuum_time_constant: 0.02    # s, pump lag
         evacuation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         pull_speed: 0.1               # m/s
-        pull_distance: 0.05           # m at most (at least approach_gap + indentation_depth)
+        pull_distance: 0.04           # m at most
         release_window: 0.002         # s without contact = released

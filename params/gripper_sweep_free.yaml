@@ -1,35 +1,28 @@
-# The gripping scene of the paper (section 3.2) with soft, EPS-like granulate, in the variant that
-# gives the first DEM lift (README, the wrap table): the upper half of the bag held by a rigid
-# cup (mount_angle 85), the settled bag stretched around its fill (membrane_slack 0.9, a balloon
-# filled beyond its own size), no fluidizing overpressure, 40 mm of stage travel after contact.
-# Otherwise the scene of params/gripper_eps.yaml, whose comments cite the materials, except the
-# grains' friction: EPS's published 0.5 here (below), Table 1's 0.16 there and in the glass
-# scenes. With 0.16 this scene held 1.96 +- 0.85 N over six packings
-# (results/repeatability-cup-membrane). The results with 0.5 and both frictions side by side:
-# README, "Grain friction".
+# The gripping scene of the paper's E sweep (section 3.2, Fig. 10) as first built: the particles of Table 1
+# (E is swept from 1e6 to 1e10 Pa by `jamgrip holding-force-sweep`).
+# A spherical latex bag (r = 0.04 m, 1280 triangles) mounted at its top, partly filled, is to grip a
+# rigid sphere (r = 0.01 m, Table 2) that the stage pushes in from below and pulls out again.
+# THE FREE BAG: this scene does not hold the object. Mounted only within 60 deg of its top
+# and not stretched, the bag shrinks towards the mount under the vacuum and leaves the object a
+# few ms into the evacuation: 0 N at every fidelity (README, the gripping scene). The gripping
+# scene is params/gripper_sweep.yaml (the upper half in a rigid cup, the bag stretched).
 gripper_sim:
   ros__parameters:
     gripper:
       seed: 1
       particle_radius: 0.002          # m, Table 1 (EPS beads of the experiment: 4.2 mm diameter)
       bag_radius: 0.04                # m, the paper's bag (the experiment: 73 mm diameter)
-      mount_angle: 85.0               # degrees: vertices within 85 deg of the top pole are fixed (a cup)
+      mount_angle: 60.0               # degrees: vertices within 60 deg of the top pole are fixed
       fill_fraction: 1.0              # of the bag's dense packing, lowest spheres first
-      grain:                          # EPS beads
-        # Horvath, "Expanded polystyrene (EPS) geofoam: an introduction to material behavior",
-        # Geotextiles and Geomembranes 13 (1994) 263: initial modulus E = (0.45 rho - 3) MPa for
-        # rho in kg/m^3 (10.5 MPa at 30 kg/m^3) and nu = 0.1 in the elastic range; bead
-        # densities 15-30 kg/m^3. E = 1e7 Pa is also the softest value whose overlaps the paper
-        # still trusts (it finds E below 5e6 Pa unreliable).
-        youngs_modulus: 1.0e7         # Pa
-        poisson_ratio: 0.1
-        restitution: 0.5              # Table 1
-        # EPS on EPS: mu = 0.5 along molded faces (EPS Industry Alliance, "EPS geofoam: friction",
-        # geofoam.org/technical/friction; Sheeley and Negussey, "An investigation of geofoam
-        # interface strength behavior", ASCE, found that density, stress level and moisture
-        # hardly change the EPS-EPS interface strength). Glass keeps Table 1's 0.16.
-        friction: 0.5
-        density: 30.0                 # kg/m^3
+      grain:                          # Table 1
+        youngs_modulus: 1.0e8         # Pa, overridden by the sweep
+        poisson_ratio: 0.245
+        restitution: 0.5
+        friction: 0.16
+        # Not given by the paper. Glass-like: the step scales as sqrt(rho / E), and the quasi-static
+        # holding force does not depend on the density beyond the fill's weight (0.1 N per
+        # 1000 kg/m^3 at full resolution), so a lighter grain would only cost steps at high E.
+        density: 2500.0               # kg/m^3
       membrane_surface:               # the paper: latex membrane, friction 1.16, restitution 0.926
         restitution: 0.926
         friction: 1.16
@@ -48,15 +41,15 @@ gripper_sim:
         friction: 1.2                 # object-membrane pair: min(1.2, 1.16) = 1.16
         density: 7800.0               # kg/m^3 (only the contact damping scale uses it)
       object_radius: 0.01             # m, Table 2
-      membrane_slack: 0.9             # the settled shape with springs 10 % shorter: a stretched bag
       suction: false                  # air-tight object contact (the paper roughens the object: no)
       bulk_poisson_ratio: 0.3         # continuum comparison (Eq. 8): drained nu of a granulate
       time_step: null                 # s; null: time_step_fraction x the critical step
       time_step_fraction: null        # null: 0.1
       process_mass_scale: 1.0         # inertia x this in the grip process (the coarse level: 10)
-      # Only the full level resolves the wrap (the coarser bags' facets are as large as the
-      # object: README, the gripping scene).
-      default_fidelity: full
+      # The cheapest level within 15 % of full on the largest immersion force at E = 1e8 Pa
+      # (jamgrip speed-accuracy --scene gripper_sweep_free): medium, 1.7 % at 12.6 s a cycle against
+      # full's 128 s; coarse is 43 % off (the mass scaling fails for heavy grains, as on glass).
+      default_fidelity: medium
       neighbor_skin: 0.0004           # m
       max_overlap_ratio: 0.1
       settle:                         # the fill settles under gravity at ambient pressure
@@ -67,15 +60,15 @@ gripper_sim:
         consolidation_pressure: 10000.0 # Pa on the frictionless fill
       control_period: 0.0002          # s: process update and signal sample period
       process:
-        fluidize_overpressure: 0.0    # Pa: none (an inflated bag only wraps a 33 deg cap)
+        fluidize_overpressure: 1000.0 # Pa
         fluidize_time: 0.01           # s
         approach_gap: 0.005           # m below the bag's lowest point (the 1 kPa fluidize inflation must not reach it)
-        indentation_depth: 0.04       # m of stage travel after first contact (the bag radius: the most validation allows)
+        indentation_depth: 0.015      # m of stage travel after first contact
         immersion_speed: 0.1          # m/s
         relaxation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         vacuum_pressure: 90000.0      # Pa, the paper's p_vac
         vacuum_time_constant: 0.02    # s, pump lag
         evacuation: { window: 0.01, relative_tolerance: 0.05, absolute_tolerance: 0.02, max_time: 0.05 }
         pull_speed: 0.1               # m/s
-        pull_distance: 0.05           # m at most (at least approach_gap + indentation_depth)
+        pull_distance: 0.04           # m at most
         release_window: 0.002         # s without contact = released
