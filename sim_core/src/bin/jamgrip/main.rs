@@ -864,14 +864,16 @@ mod tests {
                 grip_studies::inputs_of(fidelity_of(&scenes[0].1), &params, &file_refs).unwrap();
             let dir = root.join(&out);
             println!("{study}: {scenes:?} -> {}", out.display());
-            assert!(dir.join("data.csv").exists(), "{}", dir.display());
+            // check_resume_inputs only warns when inputs.txt is missing: here it must be there.
+            for file in ["data.csv", "inputs.txt"] {
+                assert!(dir.join(file).exists(), "{}/{file}", dir.display());
+            }
             grip_studies::check_resume_inputs(
                 &dir.join("data.csv"),
                 &dir.join("inputs.txt"),
                 &inputs,
             )
             .unwrap();
-            assert!(std::fs::read_to_string(dir.join("inputs.txt")).is_ok());
             checked.push(scenes);
         }
         let name = |p: &PathBuf| p.display().to_string();
