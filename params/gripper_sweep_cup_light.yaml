@@ -3,9 +3,11 @@
 # in params/gripper_eps.yaml), instead of 2500 kg/m^3. Table 1 gives no density. At grain
 # friction 0.5 the light grains held 78 % more at 1e7 Pa than the heavy ones
 # (params/gripper_sweep_cup_friction_light.yaml); this scene asks the same at the paper's own
-# friction, where the heavy sweep showed no trend in E. One cycle per modulus and packing:
-# `jamgrip grip --fidelity full --threads 1 --youngs E --packing <seed S's file> --scene <this
-# file with seed: S>` (results/holding-force-sweep; README, "Grain friction").
+# friction, where the heavy sweep showed no trend in E. The default scene of `jamgrip
+# holding-force-sweep` (Fig. 10): `--fidelity full --seeds 10 --jobs 2 --threads 1 --resume
+# --packing-dir packs` writes and resumes results/holding-force-sweep (README, "Grain friction";
+# its first cycles ran as `jamgrip grip --youngs E` on this file with seed: S). Ten packings:
+# slope over [1e7, 1e8] Pa -0.62 (95 % over the packings [-1.07, -0.34]), plateau above 1e8 0.26 N.
 gripper_sim:
   ros__parameters:
     gripper:
