@@ -452,3 +452,35 @@ fn field<'a>(v: &'a mut ciborium::Value, name: &str) -> &'a mut ciborium::Value 
     let entry = map.iter_mut().find(|(k, _)| k.as_text() == Some(name));
     &mut entry.expect(name).1
 }
+
+/// FNV-1a over 64-bit words.
+fn digest(words: &[u64]) -> u64 {
+    words.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, w| {
+        w.to_le_bytes().iter().fold(h, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+    })
+}
+
+/// The step computes the bits it computed when the committed results were made: the pour's
+/// state after 3000 steps (spheres against spheres and walls, sticking and sliding, contacts
+/// made and lost) on 1 and 2 threads has the digest recorded with the pair-by-pair force kernel
+/// of commit 613e405. The committed studies reproduce to the last digit only while this
+/// holds; a change of the law's arithmetic or of the order of the force sums fails here (the
+/// batched kernel of `dem/world/pair_kernel.rs` keeps both).
+#[test]
+fn the_step_computes_the_bits_of_the_committed_results() {
+    for (threads, recorded) in [(1, 0xe3d6_f2bd_8eea_88b5u64), (2, 0x49b4_a429_98de_9988)] {
+        let mut w = pour(42, threads);
+        w.run(3000).expect("run");
+        let got = digest(&state_bits(&w));
+        let d = w.diagnostics();
+        println!(
+            "threads {threads}: {} sphere contacts, {} wall contacts, digest {got:#018x} \
+             (recorded {recorded:#018x})",
+            d.contacts, d.wall_contacts
+        );
+        assert!(d.contacts > 1000 && d.wall_contacts > 100);
+        assert_eq!(got, recorded, "threads {threads}");
+    }
+}

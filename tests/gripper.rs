@@ -884,3 +884,57 @@ fn a_medium_soft_cup_grip_lifts_the_object_under_the_vacuum_and_holds_it() {
     assert!(r.lifting_force_before_pull > 0.5);
     assert!(r.holding_force > 0.5);
 }
+
+/// The shipped settled cup fill (`packs/`, the one the committed 2-thread runs of seed 1 read)
+/// steps to the state recorded with the pair-by-pair kernels of commit 613e405: 40 control
+/// periods (4440 steps) with the object pushed into the bag at 1 m/s, so the grains, the
+/// membrane's springs, hinges and triangle contacts and the object all act. FNV-1a digest over
+/// every sphere's and vertex's position and velocity bits. The committed studies reproduce to
+/// the last digit only while this holds.
+#[test]
+fn the_shipped_settled_fill_steps_to_the_recorded_state() {
+    let spec = scene("gripper_eps.yaml").at_fidelity(Fidelity::Full);
+    let threads = 2;
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../packs")
+        .join(settled_file::file_name(&spec, threads));
+    let fill = settled_file::read(&file, &settled_file::key(&spec, threads)).expect("shipped file");
+    let mut rig = spec.rig_from_settled(fill).expect("rig");
+    let start = rig.stage_position();
+    let first_step = rig.world.step_count();
+    let mut contact = false;
+    for k in 1..=40 {
+        let target = start + 1.0 * rig.period() * k as f64;
+        contact |= rig.advance(target, 0.0).expect("period").in_contact;
+    }
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut eat = |v: &sim_core::dem::Vec3| {
+        for x in v.iter() {
+            for b in x.to_bits().to_le_bytes() {
+                h = (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+    };
+    let p = rig.world.particles();
+    p.position
+        .iter()
+        .chain(&p.velocity)
+        .chain(&p.angular_velocity)
+        .for_each(&mut eat);
+    let m = &rig.world.membranes()[0];
+    m.positions()
+        .iter()
+        .chain(m.velocities())
+        .for_each(&mut eat);
+    let recorded = 0x5a58_9458_18b4_39b8u64;
+    let d = rig.world.diagnostics();
+    println!(
+        "{} steps: {} sphere contacts, {} membrane contacts, object touched {contact}; digest \
+         {h:#018x} (recorded {recorded:#018x})",
+        rig.world.step_count() - first_step,
+        d.contacts,
+        d.membrane_contacts
+    );
+    assert!(contact && d.contacts > 5000 && d.membrane_contacts > 300);
+    assert_eq!(h, recorded);
+}

@@ -8,6 +8,7 @@
 pub mod hertz_mindlin;
 pub mod isa;
 pub mod kinematic;
+pub(crate) mod lanes;
 pub mod material;
 pub mod neighbors;
 mod parallel;

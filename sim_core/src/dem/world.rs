@@ -1,13 +1,14 @@
 //! The DEM world and its step.
 
 mod boundaries;
+mod pair_kernel;
 
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 
 use boundaries::{Boundaries, SphereView};
 
-use super::hertz_mindlin::{hertz_elastic_energy, hertz_mindlin, ContactGeometry};
+use super::hertz_mindlin::hertz_elastic_energy;
 use super::isa::{isa_dispatch, Isa, VectorInstructions};
 use super::kinematic::{KinematicSphere, SphereLoad};
 use super::material::{ContactTable, MaterialId};
@@ -624,10 +625,10 @@ impl DemWorld {
         }
         let stats = if work.len() == 1 {
             let (rows, state) = work.pop().expect("one chunk");
-            contact_kernel(self.isa, &input, rows, state)
+            pair_kernel::contact_forces(self.isa, &input, rows, state)
         } else {
             let stats = self.team.map(work, &|(rows, state)| {
-                contact_kernel(self.isa, &input, rows, state)
+                pair_kernel::contact_forces(self.isa, &input, rows, state)
             });
             // Forces on spheres of later chunks, in chunk order: deterministic sums.
             for overflow in &self.overflow {
@@ -995,6 +996,11 @@ impl DemWorld {
     /// Simulated time, s.
     pub fn time(&self) -> f64 {
         self.time
+    }
+
+    /// Pairs in the contact list the force kernel walks (touching or within the contact skin).
+    pub fn listed_pairs(&self) -> usize {
+        self.neighbors.partner.len()
     }
 
     /// What the last step measured.
@@ -1496,144 +1502,4 @@ fn integrate_range_body(
         bad |= (zero.x + zero.y + zero.z).is_nan();
     }
     (max_v2, bad)
-}
-
-isa_dispatch! {
-    /// Contacts of rows `rows`: every listed pair `(i, j > i)` and every wall against `i`,
-    /// compiled for `isa`. `state` holds these rows' histories, flags and force slots, which are
-    /// overwritten; forces on spheres beyond the rows go to the chunk's overflow list.
-    fn contact_kernel = contact_kernel_body(
-        inp: &KernelInput, rows: Range<usize>, state: ChunkState
-    ) -> KernelStats
-}
-
-#[inline(always)]
-fn contact_kernel_body(inp: &KernelInput, rows: Range<usize>, state: ChunkState) -> KernelStats {
-    let mut stats = KernelStats::default();
-    let pair_base = inp.start[rows.start] as usize;
-    let n_walls = inp.walls.len();
-    let first = rows.start;
-    let end = rows.end;
-    let (force, torque) = (state.force, state.torque);
-    force.fill(Vec3::zeros());
-    torque.fill(Vec3::zeros());
-    state.overflow.clear();
-    for i in rows {
-        let xi = inp.position[i];
-        let vi = inp.velocity[i];
-        let wi = inp.angular_velocity[i];
-        let ri = inp.radius[i];
-        let inv_mi = inp.inv_mass[i];
-        let mat_i = inp.material[i];
-        let mut fi = Vec3::zeros();
-        let mut ti = Vec3::zeros();
-
-        let row = inp.start[i] as usize..inp.start[i + 1] as usize;
-        let local = row.start - pair_base..row.end - pair_base;
-        let pairs = inp.partner[row]
-            .iter()
-            .zip(state.touching[local.clone()].iter_mut())
-            .zip(state.history[local].iter_mut());
-        for ((&j, touch), xi_t) in pairs {
-            let j = j as usize;
-            let d = inp.position[j] - xi;
-            let rj = inp.radius[j];
-            let rs = ri + rj;
-            let dist2 = d.norm_squared();
-            // NOTE: branch on last step's flag first, then on the distance. Whether a listed
-            // pair touches is random from pair to pair, so the first of these branches is
-            // often mispredicted. The flag is one load away and resolves it early; the
-            // distance test resolves only after the partner's position is loaded and the
-            // squared distance summed. Within each side the distance test almost always agrees
-            // with the flag (a contact lasts tens of steps). The arithmetic is the same either
-            // way, so the states are bit-identical to testing the distance first; measured
-            // +5.7 % on the bench box (README, "Against LIGGGHTS").
-            if *touch == 0 {
-                if dist2 >= rs * rs {
-                    continue;
-                }
-                // A new contact starts with no tangential displacement.
-                *xi_t = Vec3::zeros();
-                *touch = 1;
-            } else if dist2 >= rs * rs {
-                *touch = 0;
-                continue;
-            }
-            let dist = dist2.sqrt();
-            let n = d * (1.0 / dist);
-            let overlap = rs - dist;
-            // Velocity of j relative to i at the contact point.
-            let rel = inp.velocity[j] - vi - (wi * ri + inp.angular_velocity[j] * rj).cross(&n);
-            // R* = r_i r_j / (r_i + r_j) and m* = 1 / (1/m_i + 1/m_j) from one division.
-            let inv_m_sum = inv_mi + inp.inv_mass[j];
-            let q = 1.0 / (rs * inv_m_sum);
-            let geom = ContactGeometry {
-                overlap,
-                normal: n,
-                reduced_radius: ri * rj * inv_m_sum * q,
-                reduced_mass: rs * q,
-                relative_velocity: rel,
-            };
-            let c = inp.table.get(mat_i, inp.material[j]);
-            let cf = hertz_mindlin(c, &geom, xi_t, inp.dt);
-            let arm = n.cross(&cf.tangential_on_i);
-            fi += cf.force_on_i;
-            ti += arm * ri;
-            if j < end {
-                force[j - first] -= cf.force_on_i;
-                torque[j - first] += arm * rj;
-            } else {
-                state.overflow.push((j as u32, -cf.force_on_i, arm * rj));
-            }
-            stats.contacts += 1;
-            let ratio = overlap / ri.min(rj);
-            if ratio > stats.max_ratio {
-                stats.max_ratio = ratio;
-                stats.max_ratio_particle = i;
-            }
-        }
-
-        let near = inp.wall_near[i];
-        let mut touching = state.wall_touching[i - first] & near;
-        let mut candidates = near;
-        while candidates != 0 {
-            let w = candidates.trailing_zeros() as usize;
-            candidates &= candidates - 1;
-            let wall = &inp.walls[w];
-            let overlap = ri - wall.distance(&xi);
-            let bit = 1u32 << w;
-            if overlap <= 0.0 {
-                touching &= !bit;
-                continue;
-            }
-            let xi_t = &mut state.wall_history[(i - first) * n_walls + w];
-            if touching & bit == 0 {
-                *xi_t = Vec3::zeros();
-                touching |= bit;
-            }
-            let n = -wall.normal;
-            let rel = -vi - (wi * ri).cross(&n);
-            let geom = ContactGeometry {
-                overlap,
-                normal: n,
-                reduced_radius: ri,
-                reduced_mass: 1.0 / inv_mi,
-                relative_velocity: rel,
-            };
-            let c = inp.table.get(mat_i, wall.material);
-            let cf = hertz_mindlin(c, &geom, xi_t, inp.dt);
-            fi += cf.force_on_i;
-            ti += n.cross(&cf.tangential_on_i) * ri;
-            stats.wall_contacts += 1;
-            let ratio = overlap / ri;
-            if ratio > stats.max_ratio {
-                stats.max_ratio = ratio;
-                stats.max_ratio_particle = i;
-            }
-        }
-        state.wall_touching[i - first] = touching;
-        force[i - first] += fi;
-        torque[i - first] += ti;
-    }
-    stats
 }

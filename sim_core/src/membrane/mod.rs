@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::dem::{MaterialId, Vec3};
 use crate::error::{check_positive, check_range, ConfigError};
-use bending::{add_bending_force, sin_half_angle, Hinge};
+use bending::{add_bending_forces, sin_half_angle, Hinge};
 pub use icosphere::{icosphere, SphereMesh, MAX_LEVEL};
 
 /// Which side of the membrane is evacuated: the pressure difference pushes the membrane towards
@@ -532,9 +532,13 @@ impl Membrane {
             force[b] -= f;
         }
         if self.bending_stiffness > 0.0 {
-            for (h, &rest) in self.hinges.iter().zip(&self.hinge_rest) {
-                add_bending_force(x, h, self.bending_stiffness, rest, force);
-            }
+            add_bending_forces(
+                x,
+                &self.hinges,
+                &self.hinge_rest,
+                self.bending_stiffness,
+                force,
+            );
         }
     }
 
