@@ -4,10 +4,11 @@
 //!
 //! Each operation is one loop over the lanes with no data-dependent control flow, which the
 //! compiler turns into vector instructions of the instruction set the caller is compiled for
-//! ([`super::isa`]): one register at AVX-512 widths, two at AVX2, four at SSE2. Every lane does
-//! the IEEE operation the scalar code does, so a lane's result is the scalar result to the bit
-//! when the scalar expression is written in the same order (the helpers below follow
-//! nalgebra's: `dot` is `(x x' + y y') + z z'`, `cross` its component formulas).
+//! ([`super::isa`]; LLVM picks the width: in the AVX-512 copy of the sphere-sphere kernel it
+//! emits mostly 256-bit operations, some 512-bit; SSE2 takes four 128-bit ones per 8 lanes).
+//! Every lane does the IEEE operation the scalar code does, so a lane's result is the scalar
+//! result to the bit when the scalar expression is written in the same order (the helpers below
+//! follow nalgebra's: `dot` is `(x x' + y y') + z z'`, `cross` its component formulas).
 
 // Index loops over the lanes are the form the vectorizer maps onto registers.
 #![allow(clippy::needless_range_loop)]

@@ -572,7 +572,10 @@ impl Membrane {
     /// The cost of [`Membrane::add_elastic_forces`] in sphere-triangle candidate pairs, for
     /// balancing it against the contacts on another thread: (springs + 2 hinges) / 6, from a
     /// `perf record` of the full-fidelity gripper (level 3: 5760 springs and hinge units took
-    /// 5.1 % of the samples, its 3600 candidate pairs 19.5 %).
+    /// 5.1 % of the samples, its 3600 candidate pairs 19.5 %). Measured before the hinges went
+    /// into vector lanes (`bending::add_bending_forces`; the 1-thread step 5 % faster), and
+    /// kept: the split decides the order of the vertex-force sums on two threads, so a new
+    /// weight would change every committed 2-thread result in its last digits.
     pub(crate) fn elastic_work(&self) -> usize {
         (self.springs.len() + 2 * self.hinges.len()) / 6
     }
