@@ -90,13 +90,14 @@ impl fmt::Display for Isa {
     }
 }
 
-/// Defines `$name(isa, args...)`, which runs the `#[inline(always)]` function `$body(args...)`
-/// compiled for `isa`: one copy per instruction set, each the same source.
+/// Defines `$name(isa, args...)` (with the visibility given, if any), which runs the
+/// `#[inline(always)]` function `$body(args...)` compiled for `isa`: one copy per instruction
+/// set, each the same source.
 macro_rules! isa_dispatch {
-    ($(#[$doc:meta])* fn $name:ident = $body:ident ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident = $body:ident ($($arg:ident: $ty:ty),*) -> $ret:ty) => {
         $(#[$doc])*
         #[allow(clippy::too_many_arguments)]
-        fn $name(isa: $crate::dem::isa::Isa, $($arg: $ty),*) -> $ret {
+        $vis fn $name(isa: $crate::dem::isa::Isa, $($arg: $ty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             {
                 #[allow(clippy::too_many_arguments)]

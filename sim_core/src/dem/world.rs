@@ -625,10 +625,10 @@ impl DemWorld {
         }
         let stats = if work.len() == 1 {
             let (rows, state) = work.pop().expect("one chunk");
-            pair_kernel::contact_forces(self.isa, &input, rows, state)
+            pair_kernel::contact_kernel(self.isa, &input, rows, state)
         } else {
             let stats = self.team.map(work, &|(rows, state)| {
-                pair_kernel::contact_forces(self.isa, &input, rows, state)
+                pair_kernel::contact_kernel(self.isa, &input, rows, state)
             });
             // Forces on spheres of later chunks, in chunk order: deterministic sums.
             for overflow in &self.overflow {

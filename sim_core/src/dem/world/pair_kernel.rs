@@ -23,7 +23,7 @@ use super::{ChunkState, KernelInput, KernelStats};
 use crate::dem::hertz_mindlin::{
     hertz_mindlin, hertz_mindlin_lanes, ContactGeometry, ContactLanes,
 };
-use crate::dem::isa::{isa_dispatch, Isa};
+use crate::dem::isa::isa_dispatch;
 use crate::dem::lanes::LANES;
 use crate::dem::Vec3;
 
@@ -65,19 +65,9 @@ isa_dispatch! {
     /// Contacts of rows `rows`: every listed pair `(i, j > i)` and every wall against `i`,
     /// compiled for `isa`. `state` holds these rows' histories, flags and force slots, which are
     /// overwritten; forces on spheres beyond the rows go to the chunk's overflow list.
-    fn contact_kernel = contact_kernel_body(
+    pub(super) fn contact_kernel = contact_kernel_body(
         inp: &KernelInput, rows: Range<usize>, state: ChunkState
     ) -> KernelStats
-}
-
-/// [`contact_kernel`] for the world's step.
-pub(super) fn contact_forces(
-    isa: Isa,
-    inp: &KernelInput,
-    rows: Range<usize>,
-    state: ChunkState,
-) -> KernelStats {
-    contact_kernel(isa, inp, rows, state)
 }
 
 #[inline(always)]
